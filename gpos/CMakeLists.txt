@@ -1,0 +1,5 @@
+# Components, in dependency order (each folder one library target, see docs/architecture.md).
+add_subdirectory(core)
+add_subdirectory(testing)
+add_subdirectory(io)
+add_subdirectory(sim)

@@ -1,0 +1,59 @@
+// gpos/core/time.h: frame ids, monotonic timestamps and an injectable clock.
+//
+// Timestamps are monotonic microseconds (never wall time) so that rules such as "OK held for
+// 3.0 s" are immune to wall-clock steps. Components take a Clock& instead of reading time.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+
+namespace gpos {
+
+using FrameId = int64_t;
+
+// Monotonic capture time in microseconds since an arbitrary origin.
+struct Timestamp {
+  int64_t us = 0;
+  static Timestamp FromSeconds(double s) { return Timestamp{static_cast<int64_t>(s * 1e6 + (s >= 0 ? 0.5 : -0.5))}; }
+  static Timestamp FromMillis(double ms) { return FromSeconds(ms * 1e-3); }
+  double seconds() const { return static_cast<double>(us) * 1e-6; }
+  double millis() const { return static_cast<double>(us) * 1e-3; }
+  friend bool operator<(Timestamp a, Timestamp b) { return a.us < b.us; }
+  friend bool operator<=(Timestamp a, Timestamp b) { return a.us <= b.us; }
+  friend bool operator>(Timestamp a, Timestamp b) { return a.us > b.us; }
+  friend bool operator>=(Timestamp a, Timestamp b) { return a.us >= b.us; }
+  friend bool operator==(Timestamp a, Timestamp b) { return a.us == b.us; }
+  friend bool operator!=(Timestamp a, Timestamp b) { return a.us != b.us; }
+};
+
+// Difference b - a in seconds.
+inline double SecondsBetween(Timestamp a, Timestamp b) { return static_cast<double>(b.us - a.us) * 1e-6; }
+
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  virtual Timestamp Now() const = 0;
+};
+
+// std::chrono::steady_clock.
+class SteadyClock final : public Clock {
+ public:
+  Timestamp Now() const override {
+    auto d = std::chrono::steady_clock::now().time_since_epoch();
+    return Timestamp{std::chrono::duration_cast<std::chrono::microseconds>(d).count()};
+  }
+};
+
+// A clock the test (or the simulator) advances by hand.
+class ManualClock final : public Clock {
+ public:
+  explicit ManualClock(Timestamp start = {}) : now_(start) {}
+  Timestamp Now() const override { return now_; }
+  void Set(Timestamp t) { now_ = t; }
+  void AdvanceSeconds(double s) { now_.us += static_cast<int64_t>(s * 1e6 + 0.5); }
+
+ private:
+  Timestamp now_;
+};
+
+}  // namespace gpos

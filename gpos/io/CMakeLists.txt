@@ -1,0 +1,1 @@
+# io: recordings, public RGB-D formats (filled in by the io work).

@@ -1,0 +1,1 @@
+# integration and e2e tests
