@@ -1,1 +1,6 @@
-
+file(GLOB gpos_cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+add_executable(gpos ${gpos_cli_srcs})
+target_link_libraries(gpos PRIVATE gpos_core gpos_io gpos_sim CLI11::CLI11)
+target_compile_definitions(gpos PRIVATE GPOS_VERSION="${PROJECT_VERSION}" GPOS_GIT_SHA="${GPOS_GIT_SHA}"
+                           GPOS_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+gpos_apply_common(gpos)

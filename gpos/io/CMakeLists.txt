@@ -1,1 +1,2 @@
-# io: recordings, public RGB-D formats (filled in by the io work).
+# io: recordings (read/write), public RGB-D sequence formats, frame sources.
+gpos_add_component(gpos_io DEPS gpos_core)
