@@ -34,3 +34,8 @@ struct BuiltScene {
 BuiltScene BuildScene(const SceneSpec& spec);
 
 }  // namespace gpos::sim
+
+namespace gpos::sim {
+// The raised wrist pose of a patient making an OK sign over the chest, ring toward the camera.
+Isometry3d PatientOkWrist(const SceneSpec& spec, int side);
+}  // namespace gpos::sim

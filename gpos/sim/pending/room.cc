@@ -408,6 +408,7 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
       hand = SampleHand(rng, hand.shape, Gesture::kOk);
       Vec3d ring = layout.coil_centre_world +
                    Vec3d(rng.Normal(0, 0.008), rng.Uniform(0.06, 0.22), rng.Normal(0, 0.008));
+      if (t == 1) ring.z() += rng.Bernoulli(0.5) ? 0.2 : -0.2;  // a second OK hand beside the first
       // Fingers point from the technician over the table, +- 40 deg.
       Vec3d to_table = Vec3d(-side, 0, 0);
       double yaw = std::atan2(to_table.x(), to_table.z()) + rng.Normal(0, 25.0) * kDeg;

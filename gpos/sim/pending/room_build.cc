@@ -197,6 +197,16 @@ void AddRoom(const SceneSpec& spec, const RoomLayout& L, Scene& scene) {
 
 }  // namespace
 
+Isometry3d PatientOkWrist(const SceneSpec& spec, int side) {
+  const PersonSpec& p = spec.patient;
+  RoomLayout L = ComputeLayout(spec);
+  Vec3d pelvis = L.world_from_pelvis.translation();
+  double s = p.shape.height_m / 1.75;
+  Vec3d ring(side == 0 ? 0.12 : -0.12, L.table_max.y() + 0.40, pelvis.z() + 0.35 * s);
+  double yaw = side == 0 ? 0.3 : -0.3;
+  return OkWristPose(p.hands[side].shape, p.hands[side].pose, ring, yaw, M_PI);  // palm up
+}
+
 BuiltScene BuildScene(const SceneSpec& spec) {
   BuiltScene out;
   out.layout = ComputeLayout(spec);
@@ -210,15 +220,8 @@ BuiltScene BuildScene(const SceneSpec& spec) {
     std::array<HandShape, 2> shapes = {p.hands[0].shape, p.hands[1].shape};
     std::array<std::optional<Isometry3d>, 2> wrists = {p.hands[0].wrist_target, p.hands[1].wrist_target};
     // A patient's OK hand is raised over the chest with the ring toward the camera.
-    for (int side = 0; side < 2; ++side) {
-      if (p.hands[side].gesture == Gesture::kOk && !wrists[side]) {
-        Vec3d pelvis = out.layout.world_from_pelvis.translation();
-        double s = p.shape.height_m / 1.75;
-        Vec3d ring(side == 0 ? 0.12 : -0.12, out.layout.table_max.y() + 0.40, pelvis.z() + 0.35 * s);
-        double yaw = side == 0 ? 0.3 : -0.3;
-        wrists[side] = OkWristPose(shapes[side], poses[side], ring, yaw, M_PI);  // palm up
-      }
-    }
+    for (int side = 0; side < 2; ++side)
+      if (p.hands[side].gesture == Gesture::kOk && !wrists[side]) wrists[side] = PatientOkWrist(spec, side);
     BuiltPerson bp;
     bp.role = Role::kPatient;
     bp.person = -1;

@@ -1,0 +1,82 @@
+// gpos/sim/scenario.h: scripted scan-room scenarios over time, with what each one expects.
+//
+// A scenario samples one scene from its seed (room, people, camera), then animates hands along a
+// timeline of keys (rest -> approach -> hold -> withdraw), with pose blending between gestures
+// and a small physiological tremor. Frames come at 30 FPS on a monotonic clock.
+//
+//   GPOS_ASSIGN_OR_RETURN(auto player, ScenarioPlayer::Create("ok_hold", /*seed=*/3, DomainOptions{}));
+//   for (int i = 0; i < player.frame_count(); ++i) {
+//     SimFrame f = player.Render(i, player.initial_table(), /*threads=*/1);
+//   }
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "gpos/sim/twin.h"
+
+namespace gpos::sim {
+
+struct ScenarioInfo {
+  std::string name;
+  std::string description;
+  int expected_motions = 0;         // how many table motions a correct system makes
+  std::string expected_outcome;     // "move" | "cancel" | "none" | "refuse"
+  bool patient_originated = false;  // the only OK in view is the patient's
+};
+
+// Every scenario, in a fixed order.
+const std::vector<ScenarioInfo>& ScenarioCatalog();
+StatusOr<ScenarioInfo> FindScenario(const std::string& name);
+
+// One animated hand: keys of (time, gesture, wrist) with linear blending between keys.
+struct HandKey {
+  double t_s = 0;
+  Gesture gesture = Gesture::kRelaxed;
+  std::optional<Isometry3d> wrist;  // nullopt = the body's resting pose
+};
+struct HandTrack {
+  int person = 0;  // -1 patient, else technician index
+  int side = 1;    // 0 left, 1 right
+  std::vector<HandKey> keys;
+  double tremor_mm = 1.5;
+};
+
+class ScenarioPlayer {
+ public:
+  static StatusOr<ScenarioPlayer> Create(const std::string& name, uint64_t seed, const DomainOptions& domain);
+
+  const ScenarioInfo& info() const { return info_; }
+  double fps() const { return fps_; }
+  double duration_s() const { return duration_s_; }
+  int frame_count() const { return static_cast<int>(duration_s_ * fps_); }
+  Timestamp TimeOf(int frame) const { return Timestamp::FromSeconds(frame / fps_); }
+  const SceneSpec& base_spec() const { return base_; }
+  TableState initial_table() const { return base_.room.table; }
+  // When the confirming hand's OK hold starts and ends (seconds), if the scenario has one.
+  std::optional<std::pair<double, double>> ok_hold_s() const { return ok_hold_; }
+  // The truth target: the confirming hand's ring centre during its hold (scanner mm, at the
+  // initial table position).
+  std::optional<Vec3d> target_scanner_mm() const { return target_mm_; }
+
+  // The scene at time t with the table at `table` (people and hands stay where they are in the
+  // room; the patient, coil and table top move with the table).
+  SceneSpec SpecAt(double t_s, const TableState& table) const;
+  SimFrame Render(int frame, const TableState& table, int threads = 1) const;
+  Json Describe() const;
+
+ private:
+  ScenarioInfo info_;
+  uint64_t seed_ = 0;
+  double fps_ = 30.0;
+  double duration_s_ = 0;
+  SceneSpec base_;
+  std::vector<HandTrack> tracks_;
+  // Rest wrist poses of every animated hand (from the body model with no target).
+  std::vector<Isometry3d> rest_;
+  std::optional<std::pair<double, double>> ok_hold_;
+  std::optional<Vec3d> target_mm_;
+};
+
+}  // namespace gpos::sim
