@@ -1,0 +1,169 @@
+// Tests of the digital twin: determinism and ground-truth consistency.
+#include "gpos/sim/twin.h"
+
+#include <algorithm>
+#include <opencv2/core.hpp>
+
+#include "gpos/sim/dataset.h"
+#include "gpos/sim/room_build.h"
+#include "gpos/testing/status_matchers.h"
+
+namespace gpos::sim {
+namespace {
+using ::gpos::testing::StatusIs;
+using ::testing::HasSubstr;
+
+SimFrame MakeFrame(uint64_t seed, SceneIntent intent, DomainOptions d = {}) {
+  Rng rng(seed);
+  SceneSpec s = SampleScene(d, intent, rng);
+  Rng sensor = rng.Fork(1);
+  return RenderSimFrame(s, 0, Timestamp{}, sensor, 1);
+}
+
+bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+TEST(TwinTest, SameSeedSameBytesDifferentSeedDifferentBytes) {
+  SimFrame a = MakeFrame(11, SceneIntent::OkFrame());
+  SimFrame b = MakeFrame(11, SceneIntent::OkFrame());
+  SimFrame c = MakeFrame(12, SceneIntent::OkFrame());
+  EXPECT_TRUE(SameBytes(a.frame.color, b.frame.color));
+  EXPECT_TRUE(SameBytes(a.frame.depth, b.frame.depth));
+  EXPECT_EQ(a.truth.ToJson().dump(), b.truth.ToJson().dump());
+  EXPECT_FALSE(SameBytes(a.frame.color, c.frame.color));
+}
+
+TEST(TwinTest, RenderIsIdenticalForAnyThreadCount) {
+  Rng rng(5);
+  SceneSpec s = SampleScene({}, SceneIntent::OkFrame(), rng);
+  Rng s1(9), s2(9);
+  SimFrame a = RenderSimFrame(s, 0, Timestamp{}, s1, 1);
+  SimFrame b = RenderSimFrame(s, 0, Timestamp{}, s2, 2);
+  EXPECT_TRUE(SameBytes(a.frame.color, b.frame.color));
+  EXPECT_TRUE(SameBytes(a.frame.depth, b.frame.depth));
+}
+
+TEST(TwinTest, FrameTypesAndSizesFollowTheContract) {
+  DomainOptions d;
+  d.width_px = 320;
+  d.height_px = 240;
+  SimFrame f = MakeFrame(3, SceneIntent::OkFrame(), d);
+  EXPECT_EQ(f.frame.color.type(), CV_8UC3);
+  EXPECT_EQ(f.frame.depth.type(), CV_16UC1);
+  EXPECT_EQ(f.frame.color.cols, 320);
+  EXPECT_EQ(f.frame.depth.rows, 240);
+  GPOS_EXPECT_OK(ValidateFrame(f.frame, "sim frame"));
+}
+
+class TruthTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(TruthTest, TruthIsConsistent) {
+  const int seed = GetParam();
+  Rng rng(1000 + seed);
+  SceneIntent intent;
+  intent.technician_ok = seed % 2 == 0;
+  intent.patient_ok = seed % 3 == 0;
+  SceneSpec spec = SampleScene({}, intent, rng);
+  Rng sensor(seed);
+  SimFrame f = RenderSimFrame(spec, 0, Timestamp{}, sensor, 1);
+  const PinholeCamera& cam = spec.room.camera;
+  const Isometry3d T_cam_world = spec.room.T_scanner_from_camera.inverse();
+  const double sigma1m = spec.room.depth_sensor.noise_sigma_at_1m_mm;
+  int checked_depth = 0;
+  for (const HandTruth& h : f.truth.hands) {
+    for (int k = 0; k < kNumHandKeypoints; ++k) {
+      // Projected 3D landmarks equal the 2D ones.
+      auto px = cam.Project(h.keypoints_cam_m[k]);
+      ASSERT_TRUE(px.has_value());
+      EXPECT_NEAR((*px - h.keypoints_px[k]).norm(), 0.0, 1e-6);
+      // Boxes contain the visible landmarks.
+      if (h.keypoint_visible[k]) EXPECT_TRUE(h.box.Contains(h.keypoints_px[k], 1e-6)) << "keypoint " << k;
+      // Unoccluded depth at a visible landmark matches its z within the finger radius + noise.
+      int x = static_cast<int>(h.keypoints_px[k].x()), y = static_cast<int>(h.keypoints_px[k].y());
+      if (h.keypoint_visible[k] && f.instance.at<uint16_t>(y, x) == h.instance) {
+        uint16_t d = f.frame.depth.at<uint16_t>(y, x);
+        if (d == 0) continue;  // a hole is a valid sensor outcome
+        double z_mm = h.keypoints_cam_m[k].z() * 1000.0;
+        double sigma = sigma1m * (z_mm / 1000.0) * (z_mm / 1000.0);
+        EXPECT_NEAR(d, z_mm, 16.0 + 4 * sigma) << "keypoint " << k << " of hand " << h.instance;
+        ++checked_depth;
+      }
+    }
+    // The angle follows the wrist -> middle MCP convention.
+    EXPECT_NEAR(h.angle_deg, HandAngleDeg(h.keypoints_px[kWrist], h.keypoints_px[kMiddleMcp]), 1e-9);
+    // The association vector points at the owner's body-box centre.
+    ASSERT_GE(h.body, 0);
+    const BodyTruth& b = f.truth.bodies[h.body];
+    EXPECT_NEAR((h.box.center() + h.assoc_px - b.box.center()).norm(), 0.0, 1e-9);
+    EXPECT_EQ(h.role, b.role);
+    // The ring centre lies between thumb and index.
+    if (h.ring_center_px && h.is_ok) {
+      Vec3d ring = *h.ring_center_scanner_mm * 1e-3;
+      Vec3d ring_cam = T_cam_world * ring;
+      Vec3d thumb = h.keypoints_cam_m[kThumbTip], index = h.keypoints_cam_m[kIndexTip];
+      EXPECT_LT((ring_cam - thumb).norm(), 0.05);
+      EXPECT_LT((ring_cam - index).norm(), 0.05);
+      std::vector<Vec2d> loop;
+      for (int k : RingLoopKeypoints()) loop.push_back(h.keypoints_px[k]);
+      EXPECT_TRUE(BoundingBox(loop).Contains(*h.ring_center_px, 1e-6));
+      EXPECT_LE(h.tip_gap_mm, 3.0);
+    }
+  }
+  // Patients are bodies on the bed by the rule, in the truth.
+  for (const BodyTruth& b : f.truth.bodies)
+    if (b.role == Role::kPatient) EXPECT_TRUE(b.rule_patient) << "patient overlap " << b.bed_overlap;
+  if (intent.technician_ok) {
+    EXPECT_TRUE(f.truth.okay);
+    ASSERT_TRUE(f.truth.center_px.has_value());
+  }
+  (void)checked_depth;
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, TruthTest, ::testing::Range(0, 8));
+
+TEST(TwinTest, HandsAreAboutThePapersSize) {
+  std::vector<double> sizes;
+  for (int s = 0; s < 6; ++s) {
+    SimFrame f = MakeFrame(200 + s, SceneIntent::OkFrame());
+    for (const HandTruth& h : f.truth.hands)
+      if (h.visible_fraction > 0.8) sizes.push_back(h.hand_size_px);
+  }
+  ASSERT_FALSE(sizes.empty());
+  std::sort(sizes.begin(), sizes.end());
+  double median = sizes[sizes.size() / 2];
+  EXPECT_GT(median, 25.0);
+  EXPECT_LT(median, 70.0);
+}
+
+TEST(TwinTest, DomainValidationNamesTheOption) {
+  DomainOptions d;
+  d.lighting = "twilight";
+  EXPECT_THAT(d.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--lighting")));
+  d = {};
+  d.gloves = "red";
+  EXPECT_THAT(d.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--gloves")));
+  d = {};
+  d.camera_height_m = 5;
+  EXPECT_THAT(d.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--camera-height")));
+  EXPECT_THAT(ParseResolution("640-480"), StatusIs(StatusCode::kInvalidArgument, HasSubstr("640x480")));
+}
+
+TEST(TwinTest, AlignedCropMakesTheHandUpright) {
+  Box2d box = Box2d::FromXywh(300, 200, 40, 40);
+  for (double angle : {-150.0, -90.0, 0.0, 37.0, 120.0, 180.0}) {
+    cv::Matx23d A = AlignedCropAffine(box, angle, 128, 1.4);
+    Vec2d c = box.center();
+    Vec2d tip = c + AngleToDirection(angle) * 15.0;  // a point along the hand direction
+    auto map = [&](const Vec2d& p) {
+      return Vec2d(A(0, 0) * p.x() + A(0, 1) * p.y() + A(0, 2), A(1, 0) * p.x() + A(1, 1) * p.y() + A(1, 2));
+    };
+    Vec2d cc = map(c), tt = map(tip);
+    EXPECT_NEAR(cc.x(), 64, 1e-9);
+    EXPECT_NEAR(cc.y(), 64, 1e-9);
+    EXPECT_NEAR(HandAngleDeg(cc, tt), 0.0, 1e-9) << angle;
+  }
+}
+
+}  // namespace
+}  // namespace gpos::sim
