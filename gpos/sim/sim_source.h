@@ -1,0 +1,48 @@
+// gpos/sim/sim_source.h: the digital twin as a live frame source, "sim:SCENARIO[?seed=S]".
+//
+// Each Next() renders the scenario's next frame (30 FPS timeline) with its ground truth. The
+// table position used for rendering can be changed between frames (SetTable), so a closed loop
+// with the simulated table moves the patient and coil in the picture.
+//   RegisterSimFrameSource();   // once, at program start: adds the "sim" scheme to io
+//   auto src = io::OpenFrameSource("sim:ok_hold?seed=3");
+#pragma once
+
+#include <memory>
+
+#include "gpos/io/frame_source.h"
+#include "gpos/sim/scenario.h"
+
+namespace gpos::sim {
+
+class SimFrameSource : public io::FrameSource {
+ public:
+  // rest: "NAME" or "NAME?seed=S".
+  static StatusOr<std::unique_ptr<SimFrameSource>> Open(const std::string& rest, int threads = 1);
+  StatusOr<std::optional<Frame>> Next() override;
+  const PinholeCamera& camera() const override { return player_->base_spec().room.camera; }
+  std::optional<Isometry3d> T_scanner_from_camera() const override {
+    return player_->base_spec().room.T_scanner_from_camera;
+  }
+  std::string description() const override;
+  bool has_depth() const override { return true; }
+  std::optional<int64_t> frame_count() const override { return player_->frame_count(); }
+  bool has_truth() const override { return true; }
+  std::optional<Json> TruthForLastFrame() const override { return last_truth_; }
+
+  void SetTable(const TableState& t) { table_ = t; }
+  const ScenarioPlayer& player() const { return *player_; }
+
+ private:
+  std::unique_ptr<ScenarioPlayer> player_;
+  std::string name_;
+  uint64_t seed_ = 0;
+  int next_ = 0;
+  int threads_ = 1;
+  TableState table_;
+  std::optional<Json> last_truth_;
+};
+
+// Registers the "sim" scheme with io::OpenFrameSource (idempotent).
+void RegisterSimFrameSource();
+
+}  // namespace gpos::sim
