@@ -1136,7 +1136,9 @@ class FrameRenderer {
     const double tmax = dist - kShadowBias;
     for (int oi : cand) {
       const Object& ob = prep_.objects[oi];
-      if (oi == self && ob.convex && self_lit) continue;
+      // A convex object never shadows its own lit side; on the wrap-lit side (n.L <= 0, the
+      // subsurface terminator) the object's own body is ignored, or wrap lighting would vanish.
+      if (oi == self && (ob.convex || !self_lit)) continue;
       if (!SphereMayHit(from, d, ob.bc, ob.br, tmax)) continue;
       if (IntersectObject(prep_, ob, from, d, kTMin, tmax, nullptr, 0, march, nullptr)) return true;
     }
