@@ -1,0 +1,1 @@
+namespace gpos::data { int DataLibraryVersion() { return 1; } }  // anchor

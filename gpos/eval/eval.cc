@@ -1,0 +1,1 @@
+namespace gpos::eval { int EvalLibraryVersion() { return 1; } }  // anchor
