@@ -1,1 +1,0 @@
-namespace gpos::eval { int EvalLibraryVersion() { return 1; } }  // anchor
