@@ -1,1 +1,0 @@
-namespace gpos::data { int DataLibraryVersion() { return 1; } }  // anchor
