@@ -3,7 +3,8 @@
 // Every metric validates its inputs the same way and names the offending argument, e.g.
 //   "scores has 4 entries but labels has 3", "scores[2] is not finite (nan)".
 //
-//   GPOS_RETURN_IF_ERROR(internal::CheckSameSize("scores", scores.size(), "labels", labels.size()));
+//   GPOS_RETURN_IF_ERROR(
+//       internal::CheckSameSize("scores", scores.size(), "labels", labels.size()));
 //   GPOS_RETURN_IF_ERROR(internal::CheckAllFinite("scores", scores));
 #pragma once
 

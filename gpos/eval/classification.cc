@@ -91,7 +91,8 @@ StatusOr<ClassificationMetrics> ComputeClassificationMetrics(const ConfusionMatr
 StatusOr<ClassificationMetrics> EvaluateClassification(const std::vector<int>& labels,
                                                        const std::vector<int>& predictions,
                                                        int num_classes) {
-  GPOS_ASSIGN_OR_RETURN(ConfusionMatrix m, ConfusionMatrix::Compute(labels, predictions, num_classes));
+  GPOS_ASSIGN_OR_RETURN(ConfusionMatrix m,
+                        ConfusionMatrix::Compute(labels, predictions, num_classes));
   return ComputeClassificationMetrics(m);
 }
 

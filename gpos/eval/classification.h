@@ -46,7 +46,8 @@ class ConfusionMatrix {
   const std::vector<int64_t>& counts() const { return counts_; }
 
  private:
-  explicit ConfusionMatrix(int num_classes) : num_classes_(num_classes), counts_(num_classes * num_classes, 0) {}
+  explicit ConfusionMatrix(int num_classes)
+      : num_classes_(num_classes), counts_(num_classes * num_classes, 0) {}
   int num_classes_;
   std::vector<int64_t> counts_;
 };

@@ -19,12 +19,14 @@ std::string At(size_t n, const char* field, size_t k) {
 Status CheckInstances(const std::vector<Keypoints2dInstance>& instances) {
   GPOS_RETURN_IF_ERROR(internal::CheckNotEmpty("instances", instances.size()));
   const size_t k = instances[0].gt_px.size();
-  if (k == 0) return InvalidArgumentError("instances[0].gt_px is empty; need at least one keypoint");
+  if (k == 0)
+    return InvalidArgumentError("instances[0].gt_px is empty; need at least one keypoint");
   for (size_t n = 0; n < instances.size(); ++n) {
     const Keypoints2dInstance& in = instances[n];
     std::ostringstream os;
     if (in.gt_px.size() != k) {
-      os << At(n) << ".gt_px has " << in.gt_px.size() << " keypoints but instances[0].gt_px has " << k;
+      os << At(n) << ".gt_px has " << in.gt_px.size() << " keypoints but instances[0].gt_px has "
+         << k;
       return InvalidArgumentError(os.str());
     }
     if (in.pred_px.size() != k) {
@@ -37,15 +39,18 @@ Status CheckInstances(const std::vector<Keypoints2dInstance>& instances) {
       return InvalidArgumentError(os.str());
     }
     for (size_t j = 0; j < k; ++j) {
-      if (!in.gt_px[j].allFinite()) return InvalidArgumentError(At(n, "gt_px", j) + " is not finite");
-      if (!in.pred_px[j].allFinite()) return InvalidArgumentError(At(n, "pred_px", j) + " is not finite");
+      if (!in.gt_px[j].allFinite())
+        return InvalidArgumentError(At(n, "gt_px", j) + " is not finite");
+      if (!in.pred_px[j].allFinite())
+        return InvalidArgumentError(At(n, "pred_px", j) + " is not finite");
       if (!in.gt_visible.empty() && !(in.gt_visible[j] >= 0.0 && std::isfinite(in.gt_visible[j]))) {
         return InvalidArgumentError(At(n, "gt_visible", j) + " must be finite and >= 0, got " +
                                     internal::FormatDouble(in.gt_visible[j]));
       }
     }
     const Box2d& b = in.gt_box_px;
-    if (!(std::isfinite(b.x0) && std::isfinite(b.y0) && std::isfinite(b.x1) && std::isfinite(b.y1))) {
+    if (!(std::isfinite(b.x0) && std::isfinite(b.y0) && std::isfinite(b.x1) &&
+          std::isfinite(b.y1))) {
       return InvalidArgumentError(At(n) + ".gt_box_px is not finite");
     }
     if (!b.valid()) {
@@ -73,7 +78,8 @@ PckResult PckWithNorms(const std::vector<Keypoints2dInstance>& instances, double
     int64_t valid = 0, hits = 0;
     for (size_t n = 0; n < instances.size(); ++n) {
       if (norms[n] <= 0.0 || !Visible(instances[n], k)) continue;
-      const float d = static_cast<float>((instances[n].pred_px[k] - instances[n].gt_px[k]).norm() / norms[n]);
+      const float d =
+          static_cast<float>((instances[n].pred_px[k] - instances[n].gt_px[k]).norm() / norms[n]);
       ++valid;
       if (d < thr32) ++hits;
     }
@@ -95,7 +101,8 @@ Status CheckThreshold(double thr) {
 
 Status CheckNorm(double norm_px) {
   if (!(std::isfinite(norm_px) && norm_px > 0.0)) {
-    return InvalidArgumentError("norm_px must be finite and > 0, got " + internal::FormatDouble(norm_px));
+    return InvalidArgumentError("norm_px must be finite and > 0, got " +
+                                internal::FormatDouble(norm_px));
   }
   return OkStatus();
 }
@@ -136,7 +143,8 @@ StatusOr<double> PckAuc(const std::vector<Keypoints2dInstance>& instances, doubl
   GPOS_RETURN_IF_ERROR(CheckInstances(instances));
   GPOS_RETURN_IF_ERROR(CheckNorm(norm_px));
   if (num_thresholds < 1) {
-    return InvalidArgumentError("num_thresholds must be >= 1, got " + std::to_string(num_thresholds));
+    return InvalidArgumentError("num_thresholds must be >= 1, got " +
+                                std::to_string(num_thresholds));
   }
   return UncheckedAuc(instances, norm_px, num_thresholds);
 }

@@ -37,16 +37,16 @@ namespace gpos::eval {
 
 // One annotated hand instance with its prediction.
 struct Keypoints2dInstance {
-  std::vector<Vec2d> pred_px;       // K predicted keypoints, image pixels
-  std::vector<Vec2d> gt_px;         // K ground-truth keypoints, image pixels
-  std::vector<double> gt_visible;   // K visibility weights (>= 0; > 0 = labeled). Empty: all labeled.
-  Box2d gt_box_px;                  // GT hand box (xyxy); PCK norm = max(width, height)
+  std::vector<Vec2d> pred_px;      // K predicted keypoints, image pixels
+  std::vector<Vec2d> gt_px;        // K ground-truth keypoints, image pixels
+  std::vector<double> gt_visible;  // K weights >= 0 (> 0 = labeled); empty: all labeled
+  Box2d gt_box_px;                 // GT hand box (xyxy); PCK norm = max(width, height)
 };
 
 struct PckResult {
   std::vector<double> per_keypoint;  // acc_k, or -1 when keypoint k has no valid instance
-  double mean = 0;                   // mean of acc_k over keypoints with a valid instance; 0 if none
-  int num_valid_keypoints = 0;       // keypoints that entered the mean
+  double mean = 0;              // mean of acc_k over keypoints with a valid instance; 0 if none
+  int num_valid_keypoints = 0;  // keypoints that entered the mean
 };
 
 struct EpeResult {
@@ -55,7 +55,8 @@ struct EpeResult {
 };
 
 // PCK normalised by the GT box (mmpose PCKAccuracy, norm_item='bbox'). thr > 0, finite.
-StatusOr<PckResult> PckAccuracy(const std::vector<Keypoints2dInstance>& instances, double thr = 0.2);
+StatusOr<PckResult> PckAccuracy(const std::vector<Keypoints2dInstance>& instances,
+                                double thr = 0.2);
 // PCK normalised by a fixed norm_px for every instance (mmpose keypoint_pck_accuracy with a
 // constant norm_factor). norm_px > 0.
 StatusOr<PckResult> PckAccuracyFixedNorm(const std::vector<Keypoints2dInstance>& instances,

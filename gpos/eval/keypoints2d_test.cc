@@ -19,7 +19,7 @@ constexpr double kTol = 1e-12;
 Keypoints2dInstance GoldenInstance() {
   Keypoints2dInstance in;
   in.gt_px = {{10, 10}, {20, 20}};
-  in.pred_px = {{14, 10}, {20, 33}};  // errors 4 px and 13 px
+  in.pred_px = {{14, 10}, {20, 33}};             // errors 4 px and 13 px
   in.gt_box_px = Box2d::FromXywh(5, 5, 50, 30);  // max side 50
   return in;
 }
@@ -116,7 +116,8 @@ TEST(Keypoints2dTest, AucThresholdCountAndNorm) {
 
 TEST(Keypoints2dTest, RejectsBadInput) {
   Keypoints2dInstance in = GoldenInstance();
-  EXPECT_THAT(PckAccuracy({}), StatusIs(StatusCode::kInvalidArgument, HasSubstr("instances is empty")));
+  EXPECT_THAT(PckAccuracy({}),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("instances is empty")));
 
   Keypoints2dInstance short_pred = in;
   short_pred.pred_px.pop_back();
@@ -127,31 +128,39 @@ TEST(Keypoints2dTest, RejectsBadInput) {
   Keypoints2dInstance other_k = in;
   other_k.gt_px.push_back({0, 0});
   other_k.pred_px.push_back({0, 0});
-  EXPECT_THAT(KeypointEpe({in, other_k}),
-              StatusIs(StatusCode::kInvalidArgument,
-                       HasSubstr("instances[1].gt_px has 3 keypoints but instances[0].gt_px has 2")));
+  EXPECT_THAT(
+      KeypointEpe({in, other_k}),
+      StatusIs(StatusCode::kInvalidArgument,
+               HasSubstr("instances[1].gt_px has 3 keypoints but instances[0].gt_px has 2")));
 
   Keypoints2dInstance nan_pred = in;
   nan_pred.pred_px[1].x() = std::nan("");
-  EXPECT_THAT(PckAccuracy({nan_pred}),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("instances[0].pred_px[1] is not finite")));
+  EXPECT_THAT(
+      PckAccuracy({nan_pred}),
+      StatusIs(StatusCode::kInvalidArgument, HasSubstr("instances[0].pred_px[1] is not finite")));
 
   Keypoints2dInstance bad_vis = in;
   bad_vis.gt_visible = {1.0, -1.0};
   EXPECT_THAT(PckAccuracy({bad_vis}),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("instances[0].gt_visible[1] must be finite and >= 0")));
+              StatusIs(StatusCode::kInvalidArgument,
+                       HasSubstr("instances[0].gt_visible[1] must be finite and >= 0")));
   bad_vis.gt_visible = {1.0};
   EXPECT_THAT(PckAccuracy({bad_vis}),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("gt_visible has 1 entries but gt_px has 2")));
+              StatusIs(StatusCode::kInvalidArgument,
+                       HasSubstr("gt_visible has 1 entries but gt_px has 2")));
 
   Keypoints2dInstance bad_box = in;
   bad_box.gt_box_px = {10, 10, 5, 20};
   EXPECT_THAT(PckAccuracy({bad_box}),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("instances[0].gt_box_px has negative size")));
+              StatusIs(StatusCode::kInvalidArgument,
+                       HasSubstr("instances[0].gt_box_px has negative size")));
 
-  EXPECT_THAT(PckAccuracy({in}, 0.0), StatusIs(StatusCode::kInvalidArgument, HasSubstr("thr must be finite and > 0")));
-  EXPECT_THAT(PckAuc({in}, 0.0), StatusIs(StatusCode::kInvalidArgument, HasSubstr("norm_px must be")));
-  EXPECT_THAT(PckAuc({in}, 30.0, 0), StatusIs(StatusCode::kInvalidArgument, HasSubstr("num_thresholds must be >= 1")));
+  EXPECT_THAT(PckAccuracy({in}, 0.0),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("thr must be finite and > 0")));
+  EXPECT_THAT(PckAuc({in}, 0.0),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("norm_px must be")));
+  EXPECT_THAT(PckAuc({in}, 30.0, 0),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("num_thresholds must be >= 1")));
 }
 
 }  // namespace

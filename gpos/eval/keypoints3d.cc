@@ -19,7 +19,8 @@ Status CheckPointSets(const std::vector<Vec3d>& gt_m, const std::vector<Vec3d>& 
   GPOS_RETURN_IF_ERROR(internal::CheckSameSize("pred_m", pred_m.size(), "gt_m", gt_m.size()));
   GPOS_RETURN_IF_ERROR(internal::CheckNotEmpty("gt_m", gt_m.size()));
   for (size_t i = 0; i < gt_m.size(); ++i) {
-    if (!gt_m[i].allFinite()) return InvalidArgumentError("gt_m[" + std::to_string(i) + "] is not finite");
+    if (!gt_m[i].allFinite())
+      return InvalidArgumentError("gt_m[" + std::to_string(i) + "] is not finite");
     if (!pred_m[i].allFinite()) {
       return InvalidArgumentError("pred_m[" + std::to_string(i) + "] is not finite");
     }
@@ -40,7 +41,8 @@ std::vector<Vec3d> FromMatrix(const Points& m) {
 }
 
 // Validated input; FH eval.py align_w_scale.
-std::vector<Vec3d> UncheckedAlignFreiHand(const std::vector<Vec3d>& gt_m, const std::vector<Vec3d>& pred_m) {
+std::vector<Vec3d> UncheckedAlignFreiHand(const std::vector<Vec3d>& gt_m,
+                                          const std::vector<Vec3d>& pred_m) {
   const Points gt = ToMatrix(gt_m);
   const Points pred = ToMatrix(pred_m);
   const Eigen::RowVector3d t1 = gt.colwise().mean();
@@ -112,9 +114,12 @@ double SortedMedian(std::vector<double> v) {
 
 const char* AlignmentName(Alignment a) {
   switch (a) {
-    case Alignment::kNone: return "MPJPE";
-    case Alignment::kFreiHand: return "PA-MPJPE";
-    case Alignment::kMmposeProcrustes: return "PA-MPJPE(mmpose)";
+    case Alignment::kNone:
+      return "MPJPE";
+    case Alignment::kFreiHand:
+      return "PA-MPJPE";
+    case Alignment::kMmposeProcrustes:
+      return "PA-MPJPE(mmpose)";
   }
   return "MPJPE";
 }
@@ -134,12 +139,16 @@ StatusOr<std::vector<Vec3d>> AlignSimilarityMmpose(const std::vector<Vec3d>& gt_
 }
 
 StatusOr<std::vector<Vec3d>> AlignPrediction(const std::vector<Vec3d>& gt_m,
-                                             const std::vector<Vec3d>& pred_m, Alignment alignment) {
+                                             const std::vector<Vec3d>& pred_m,
+                                             Alignment alignment) {
   GPOS_RETURN_IF_ERROR(CheckPointSets(gt_m, pred_m));
   switch (alignment) {
-    case Alignment::kNone: return pred_m;
-    case Alignment::kFreiHand: return UncheckedAlignFreiHand(gt_m, pred_m);
-    case Alignment::kMmposeProcrustes: return UncheckedAlignMmpose(gt_m, pred_m);
+    case Alignment::kNone:
+      return pred_m;
+    case Alignment::kFreiHand:
+      return UncheckedAlignFreiHand(gt_m, pred_m);
+    case Alignment::kMmposeProcrustes:
+      return UncheckedAlignMmpose(gt_m, pred_m);
   }
   return InvalidArgumentError("unknown alignment " + std::to_string(static_cast<int>(alignment)));
 }
@@ -156,7 +165,8 @@ StatusOr<Keypoints3dMetrics> EvaluateKeypoints3d(const std::vector<Keypoints3dSa
     const std::string where = "samples[" + std::to_string(n) + "]";
     if (s.gt_m.size() != num_kp) {
       std::ostringstream os;
-      os << where << ".gt_m has " << s.gt_m.size() << " keypoints but samples[0].gt_m has " << num_kp;
+      os << where << ".gt_m has " << s.gt_m.size() << " keypoints but samples[0].gt_m has "
+         << num_kp;
       return InvalidArgumentError(os.str());
     }
     if (!s.visible.empty() && s.visible.size() != num_kp) {
@@ -196,7 +206,8 @@ StatusOr<Keypoints3dMetrics> EvaluateKeypoints3d(const std::vector<Keypoints3dSa
     pooled_count += e.size();
     std::vector<double> pck(m.thresholds_m.size());
     for (size_t t = 0; t < m.thresholds_m.size(); ++t) {
-      const auto hits = std::count_if(e.begin(), e.end(), [&](double v) { return v <= m.thresholds_m[t]; });
+      const auto hits =
+          std::count_if(e.begin(), e.end(), [&](double v) { return v <= m.thresholds_m[t]; });
       pck[t] = static_cast<double>(hits) / static_cast<double>(e.size());
       m.pck_curve[t] += pck[t];
     }

@@ -40,9 +40,9 @@
 namespace gpos::eval {
 
 enum class Alignment {
-  kNone,               // raw camera-frame error (FreiHAND "Keypoint error")
-  kFreiHand,           // align_w_scale; reflections allowed ("Keypoint error aligned")
-  kMmposeProcrustes,   // mmpose/HMR similarity transform with det(R) = +1
+  kNone,              // raw camera-frame error (FreiHAND "Keypoint error")
+  kFreiHand,          // align_w_scale; reflections allowed ("Keypoint error aligned")
+  kMmposeProcrustes,  // mmpose/HMR similarity transform with det(R) = +1
 };
 
 // FreiHAND align_w_scale(gt, pred): pred mapped onto gt. Sizes must match and be >= 1.
@@ -69,10 +69,10 @@ struct Keypoints3dOptions {
 };
 
 struct Keypoints3dMetrics {
-  double mpjpe_m = 0;         // mean over keypoints of per-keypoint mean error (FreiHAND)
-  double median_epe_m = 0;    // mean over keypoints of per-keypoint median error (FreiHAND)
-  double pooled_mpjpe_m = 0;  // mean over all visible (sample, keypoint) errors (mmpose)
-  double auc = 0;             // PCK-curve AUC in [0, 1] over [pck_min_m, pck_max_m]
+  double mpjpe_m = 0;                // mean over keypoints of per-keypoint mean error (FreiHAND)
+  double median_epe_m = 0;           // mean over keypoints of per-keypoint median error (FreiHAND)
+  double pooled_mpjpe_m = 0;         // mean over all visible (sample, keypoint) errors (mmpose)
+  double auc = 0;                    // PCK-curve AUC in [0, 1] over [pck_min_m, pck_max_m]
   std::vector<double> thresholds_m;  // PCK thresholds
   std::vector<double> pck_curve;     // mean over keypoints of pck_k(t)
   // Per keypoint mean error; nullopt for a keypoint never visible (skipped, as EvalUtil does).

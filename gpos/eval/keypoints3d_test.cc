@@ -25,7 +25,8 @@ double MeanError(const std::vector<Vec3d>& a, const std::vector<Vec3d>& b) {
   return sum / static_cast<double>(a.size());
 }
 
-StatusOr<double> PaError(const std::vector<Vec3d>& gt, const std::vector<Vec3d>& pred, Alignment a) {
+StatusOr<double> PaError(const std::vector<Vec3d>& gt, const std::vector<Vec3d>& pred,
+                         Alignment a) {
   Keypoints3dOptions o;
   o.alignment = a;
   GPOS_ASSIGN_OR_RETURN(Keypoints3dMetrics m, EvaluateKeypoints3d({{gt, pred, {}}}, o));
@@ -65,8 +66,9 @@ TEST(Keypoints3dGoldenTest, AllZeroPredictionFreiHandGivesCentroidDistance) {
   for (const Vec3d& p : gt) mean_dist += (p - centroid).norm() / 4.0;
   EXPECT_NEAR(freihand, mean_dist, 1e-9);
   // mmpose divides by the prediction's zero variance: reported, not NaN.
-  EXPECT_THAT(PaError(gt, zeros, Alignment::kMmposeProcrustes),
-              StatusIs(StatusCode::kFailedPrecondition, HasSubstr("samples[0]: mmpose Procrustes")));
+  EXPECT_THAT(
+      PaError(gt, zeros, Alignment::kMmposeProcrustes),
+      StatusIs(StatusCode::kFailedPrecondition, HasSubstr("samples[0]: mmpose Procrustes")));
 }
 
 TEST(Keypoints3dGoldenTest, TwentyMillimetreErrorEpeAndAuc) {
@@ -151,7 +153,8 @@ TEST(Keypoints3dTest, AlignmentsAgreeAndAreSimilarityInvariant) {
 TEST(Keypoints3dTest, EvaluateFreiHandReportsBothAndFormatsMillimetres) {
   const std::vector<Vec3d> gt = {{0, 0, 0.5}, {0.02, 0, 0.5}, {0, 0.04, 0.5}, {0, 0, 0.56}};
   std::vector<Vec3d> pred;
-  for (const Vec3d& p : gt) pred.push_back(p + Vec3d(0.01, 0, 0));  // pure 10 mm shift; AUC = 79.5 / 99
+  for (const Vec3d& p : gt)
+    pred.push_back(p + Vec3d(0.01, 0, 0));  // pure 10 mm shift; AUC = 79.5 / 99
   GPOS_ASSERT_OK_AND_ASSIGN(FreiHandResult r, EvaluateFreiHand({{gt, pred, {}}}));
   EXPECT_NEAR(r.unaligned.mpjpe_mm(), 10.0, 1e-9);
   EXPECT_NEAR(r.aligned.mpjpe_mm(), 0.0, 1e-4);
@@ -165,18 +168,22 @@ TEST(Keypoints3dTest, RejectsBadInput) {
   const std::vector<Vec3d> gt = Tetrahedron();
   std::vector<Vec3d> short_pred = gt;
   short_pred.pop_back();
-  EXPECT_THAT(AlignWithScaleFreiHand(gt, short_pred),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("pred_m has 3 entries but gt_m has 4")));
+  EXPECT_THAT(
+      AlignWithScaleFreiHand(gt, short_pred),
+      StatusIs(StatusCode::kInvalidArgument, HasSubstr("pred_m has 3 entries but gt_m has 4")));
   std::vector<Vec3d> nan_pred = gt;
   nan_pred[2].z() = std::nan("");
-  EXPECT_THAT(EvaluateKeypoints3d({{gt, nan_pred, {}}}),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("samples[0]: pred_m[2] is not finite")));
-  EXPECT_THAT(EvaluateKeypoints3d({}), StatusIs(StatusCode::kInvalidArgument, HasSubstr("samples is empty")));
+  EXPECT_THAT(
+      EvaluateKeypoints3d({{gt, nan_pred, {}}}),
+      StatusIs(StatusCode::kInvalidArgument, HasSubstr("samples[0]: pred_m[2] is not finite")));
+  EXPECT_THAT(EvaluateKeypoints3d({}),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("samples is empty")));
   EXPECT_THAT(EvaluateKeypoints3d({{gt, gt, {}}, {short_pred, short_pred, {}}}),
               StatusIs(StatusCode::kInvalidArgument,
                        HasSubstr("samples[1].gt_m has 3 keypoints but samples[0].gt_m has 4")));
-  EXPECT_THAT(EvaluateKeypoints3d({{gt, gt, {true}}}),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("samples[0].visible has 1 entries")));
+  EXPECT_THAT(
+      EvaluateKeypoints3d({{gt, gt, {true}}}),
+      StatusIs(StatusCode::kInvalidArgument, HasSubstr("samples[0].visible has 1 entries")));
   Keypoints3dOptions bad;
   bad.pck_max_m = 0.0;
   EXPECT_THAT(EvaluateKeypoints3d({{gt, gt, {}}}, bad),

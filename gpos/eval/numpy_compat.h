@@ -10,9 +10,10 @@
 
 namespace gpos::eval::internal {
 
-// np.linspace(start, stop, num) with endpoint=True: y[i] = i * ((stop - start) / (num - 1)) + start,
-// and y[num - 1] = stop exactly. The exact doubles matter where thresholds are compared with
-// ratios (pycocotools recall thresholds, FreiHAND PCK thresholds).
+// np.linspace(start, stop, num) with endpoint=True:
+//   y[i] = i * ((stop - start) / (num - 1)) + start, and y[num - 1] = stop exactly.
+// The exact doubles matter where thresholds are compared with ratios (pycocotools recall
+// thresholds, FreiHAND PCK thresholds).
 inline std::vector<double> Linspace(double start, double stop, int num) {
   std::vector<double> y;
   if (num <= 0) return y;

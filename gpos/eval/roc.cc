@@ -2,8 +2,8 @@
 #include "gpos/eval/roc.h"
 
 #include <algorithm>
-#include <cmath>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <numeric>
@@ -69,7 +69,8 @@ std::string ShortestRepr(double v) {
 
 }  // namespace
 
-StatusOr<RocCurve> ComputeRocCurve(const std::vector<int>& labels, const std::vector<double>& scores) {
+StatusOr<RocCurve> ComputeRocCurve(const std::vector<int>& labels,
+                                   const std::vector<double>& scores) {
   GPOS_RETURN_IF_ERROR(CheckBinaryInput(labels, scores));
   const auto num_pos = std::count(labels.begin(), labels.end(), 1);
   const auto num_neg = static_cast<int64_t>(labels.size()) - num_pos;
@@ -101,7 +102,8 @@ StatusOr<OneVsRestAuc> ComputeOneVsRestAuc(const std::vector<int>& labels,
   for (size_t i = 0; i < scores.size(); ++i) {
     if (scores[i].size() != k) {
       std::ostringstream os;
-      os << "scores[" << i << "] has " << scores[i].size() << " class columns but scores[0] has " << k;
+      os << "scores[" << i << "] has " << scores[i].size() << " class columns but scores[0] has "
+         << k;
       return InvalidArgumentError(os.str());
     }
     for (size_t j = 0; j < k; ++j) {
@@ -171,8 +173,8 @@ StatusOr<BinaryRates> RatesAtThreshold(const std::vector<int>& labels,
 Status WriteRocCsv(const std::string& path, const RocCurve& curve) {
   if (curve.fpr.size() != curve.thresholds.size() || curve.tpr.size() != curve.thresholds.size()) {
     std::ostringstream os;
-    os << "curve is inconsistent: " << curve.thresholds.size() << " thresholds, " << curve.fpr.size()
-       << " fpr and " << curve.tpr.size() << " tpr entries";
+    os << "curve is inconsistent: " << curve.thresholds.size() << " thresholds, "
+       << curve.fpr.size() << " fpr and " << curve.tpr.size() << " tpr entries";
     return InvalidArgumentError(os.str());
   }
   std::ofstream out(path, std::ios::trunc);

@@ -1,4 +1,5 @@
-// gpos/eval/roc.h: ROC curves and ROC AUC (binary and one-vs-rest multiclass), rates at a threshold.
+// gpos/eval/roc.h: ROC curves and ROC AUC (binary and one-vs-rest multiclass), rates at a
+// threshold.
 //
 // Definitions (DATASETS.md §5.2; scikit-learn roc_curve / roc_auc_score semantics):
 //   A sample is predicted positive when score >= threshold.
@@ -44,7 +45,8 @@ struct RocCurve {
 };
 
 // labels[i] is 0 (negative) or 1 (positive); scores[i] finite, higher = more positive.
-StatusOr<RocCurve> ComputeRocCurve(const std::vector<int>& labels, const std::vector<double>& scores);
+StatusOr<RocCurve> ComputeRocCurve(const std::vector<int>& labels,
+                                   const std::vector<double>& scores);
 // Just the AUC of ComputeRocCurve.
 StatusOr<double> RocAuc(const std::vector<int>& labels, const std::vector<double>& scores);
 

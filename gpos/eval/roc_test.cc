@@ -100,12 +100,12 @@ TEST(RocTest, UndefinedWithoutPositivesOrNegatives) {
 }
 
 TEST(RocTest, RejectsBadInput) {
-  EXPECT_THAT(ComputeRocCurve({0, 1, 1}, {0.1, 0.2, 0.3, 0.4}),
-              StatusIs(StatusCode::kInvalidArgument,
-                       HasSubstr("scores has 4 entries but labels has 3")));
-  EXPECT_THAT(ComputeRocCurve({0, 2}, {0.1, 0.2}),
-              StatusIs(StatusCode::kInvalidArgument,
-                       HasSubstr("labels[1] = 2 is not a binary label")));
+  EXPECT_THAT(
+      ComputeRocCurve({0, 1, 1}, {0.1, 0.2, 0.3, 0.4}),
+      StatusIs(StatusCode::kInvalidArgument, HasSubstr("scores has 4 entries but labels has 3")));
+  EXPECT_THAT(
+      ComputeRocCurve({0, 2}, {0.1, 0.2}),
+      StatusIs(StatusCode::kInvalidArgument, HasSubstr("labels[1] = 2 is not a binary label")));
   EXPECT_THAT(ComputeRocCurve({0, 1}, {0.1, std::nan("")}),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("scores[1] is not finite")));
   EXPECT_THAT(ComputeRocCurve({}, {}),
@@ -150,8 +150,9 @@ TEST(OneVsRestAucTest, Errors) {
                        HasSubstr("scores[1] has 1 class columns but scores[0] has 2")));
   EXPECT_THAT(ComputeOneVsRestAuc({0, 2}, {{0.1, 0.9}, {0.2, 0.8}}),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("labels[1] = 2")));
-  EXPECT_THAT(ComputeOneVsRestAuc({0, 1}, {{0.1, 0.9}}),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("scores has 1 entries but labels has 2")));
+  EXPECT_THAT(
+      ComputeOneVsRestAuc({0, 1}, {{0.1, 0.9}}),
+      StatusIs(StatusCode::kInvalidArgument, HasSubstr("scores has 1 entries but labels has 2")));
   EXPECT_THAT(ComputeOneVsRestAuc({0}, {{1.0}}),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("at least 2 class columns")));
   EXPECT_THAT(ComputeOneVsRestAuc({0, 1}, {{0.1, 0.9}, {INFINITY, 0.8}}),

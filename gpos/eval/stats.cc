@@ -62,7 +62,8 @@ StatusOr<double> Median(const std::vector<double>& values) {
 StatusOr<double> Percentile(const std::vector<double>& values, double percent) {
   GPOS_RETURN_IF_ERROR(CheckSample("values", values));
   if (!(percent >= 0.0 && percent <= 100.0)) {
-    return InvalidArgumentError("percent must be in [0, 100], got " + internal::FormatDouble(percent));
+    return InvalidArgumentError("percent must be in [0, 100], got " +
+                                internal::FormatDouble(percent));
   }
   std::vector<double> sorted = values;
   std::sort(sorted.begin(), sorted.end());

@@ -92,8 +92,8 @@ TEST(StatsTest, RejectsNonFiniteValues) {
 }
 
 TEST(StatsTest, RejectsPercentOutOfRange) {
-  EXPECT_THAT(Percentile({1.0}, 101),
-              StatusIs(StatusCode::kInvalidArgument, HasSubstr("percent must be in [0, 100], got 101")));
+  EXPECT_THAT(Percentile({1.0}, 101), StatusIs(StatusCode::kInvalidArgument,
+                                               HasSubstr("percent must be in [0, 100], got 101")));
   EXPECT_THAT(Percentile({1.0}, -1), StatusIs(StatusCode::kInvalidArgument, HasSubstr("percent")));
 }
 
