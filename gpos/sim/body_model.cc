@@ -20,7 +20,7 @@ struct Dims {
   double upper_arm, forearm, thigh, shank, foot;
   double r_neck, r_shoulder, r_upper_arm, r_thigh, r_shank;
   Vec3d chest_radii, abdomen_radii, pelvis_radii;  // (width/2, length/2 along the spine, depth/2)
-  double shoulder_y, hip_y, knee_y, ankle_y;        // standing heights
+  double shoulder_y, hip_y, knee_y, ankle_y;       // standing heights
 };
 
 Dims MakeDims(const BodyShape& s) {
@@ -238,8 +238,8 @@ Vec3d SolveElbow(const Vec3d& shoulder, const Vec3d& wrist, double upper_m, doub
   double dist = sw.norm();
   const Vec3d e = dist > 1e-9 ? Vec3d(sw / dist) : Vec3d(-Vec3d::UnitY());
   dist = std::clamp(dist, std::abs(upper_m - fore_m) + 1e-9, upper_m + fore_m);
-  const double cos_a =
-      std::clamp((upper_m * upper_m + dist * dist - fore_m * fore_m) / (2 * upper_m * dist), -1.0, 1.0);
+  const double cos_a = std::clamp(
+      (upper_m * upper_m + dist * dist - fore_m * fore_m) / (2 * upper_m * dist), -1.0, 1.0);
   Vec3d n = elbow_hint - elbow_hint.dot(e) * e;
   if (n.norm() < 1e-9) n = e.unitOrthogonal();
   n.normalize();
@@ -249,8 +249,7 @@ Vec3d SolveElbow(const Vec3d& shoulder, const Vec3d& wrist, double upper_m, doub
 BodyBuild BuildPatient(Scene& scene, const BodyShape& shape, const Isometry3d& world_from_pelvis,
                        PatientArms arms, const std::array<HandPose, 2>& hand_poses,
                        const BodyMaterials& materials, int body_instance,
-                       std::array<int, 2> hand_instances, Rng& rng,
-                       const PatientOptions& options) {
+                       std::array<int, 2> hand_instances, Rng& rng, const PatientOptions& options) {
   const Dims d = MakeDims(shape);
   const BodyMaterials& m = materials;
   const Isometry3d& w = world_from_pelvis;
@@ -287,14 +286,15 @@ BodyBuild BuildPatient(Scene& scene, const BodyShape& shape, const Isometry3d& w
   j.neck = at(0, 0.075 * d.g, z_sh + 0.03);
   prims.Capsule(j.neck, at(0, 0.075 * d.g, z_head - 0.6 * d.head_radii.y()), d.r_neck, m.skin);
   const double head_turn = rng.Normal(0, 12 * kDeg);
-  const Mat3 head_rot = w.linear() * Eigen::AngleAxisd(head_turn, Vec3d::UnitZ()).toRotationMatrix() *
+  const Mat3 head_rot = w.linear() *
+                        Eigen::AngleAxisd(head_turn, Vec3d::UnitZ()).toRotationMatrix() *
                         FrameYZ(Vec3d::UnitZ(), Vec3d::UnitY());
   const Vec3d head_c = at(0, d.head_radii.z(), z_head);
   j.head = head_c;
   j.head_top = at(0, d.head_radii.z(), z_head + d.head_radii.y());
   // Local axes of head_rot: x' = width, y' = crown (+z), z' = face (+y up).
-  prims.Ellipsoid(MakePose(head_rot, head_c), Vec3d(d.head_radii.x(), d.head_radii.y(), d.head_radii.z()),
-                  m.skin);
+  prims.Ellipsoid(MakePose(head_rot, head_c),
+                  Vec3d(d.head_radii.x(), d.head_radii.y(), d.head_radii.z()), m.skin);
   if (m.hair >= 0) {
     const Vec3d hair_c = head_c + head_rot * (Vec3d(0, 0.03, -0.018) * d.head_scale);
     prims.Ellipsoid(MakePose(head_rot, hair_c), Vec3d(0.081, 0.095, 0.095) * d.head_scale, m.hair);
@@ -360,8 +360,8 @@ BodyBuild BuildPatient(Scene& scene, const BodyShape& shape, const Isometry3d& w
       rest_on_support = false;
     } else if (mode == PatientArms::kSides) {
       const double a1 = rng.Uniform(6.0, 18.0) * kDeg, a2 = a1 + rng.Uniform(-6.0, 6.0) * kDeg;
-      elbow = AtHeight(s, w.linear() * Vec3d(sx * std::sin(a1), 0, -std::cos(a1)), d.upper_arm,
-                       up, w.translation(), d.r_upper_arm);
+      elbow = AtHeight(s, w.linear() * Vec3d(sx * std::sin(a1), 0, -std::cos(a1)), d.upper_arm, up,
+                       w.translation(), d.r_upper_arm);
       wrist = AtHeight(elbow, w.linear() * Vec3d(sx * std::sin(a2), 0, -std::cos(a2)), d.forearm,
                        up, w.translation(), 0.03);
       palm_hint = palm_rest;
@@ -384,10 +384,11 @@ BodyBuild BuildPatient(Scene& scene, const BodyShape& shape, const Isometry3d& w
       palm_hint = palm_rest;
     } else {  // kGesturing: elbow on the table by the waist, forearm up, palm to the ceiling.
       const double a1 = rng.Uniform(8.0, 20.0) * kDeg;
-      elbow = AtHeight(s, w.linear() * Vec3d(sx * std::sin(a1), 0, -std::cos(a1)), d.upper_arm,
-                       up, w.translation(), d.r_upper_arm);
-      const Vec3d fdir = (up * 0.9 - lateral * rng.Uniform(0.1, 0.4) + head_dir * rng.Uniform(0.0, 0.4))
-                             .normalized();
+      elbow = AtHeight(s, w.linear() * Vec3d(sx * std::sin(a1), 0, -std::cos(a1)), d.upper_arm, up,
+                       w.translation(), d.r_upper_arm);
+      const Vec3d fdir =
+          (up * 0.9 - lateral * rng.Uniform(0.1, 0.4) + head_dir * rng.Uniform(0.0, 0.4))
+              .normalized();
       wrist = elbow + fdir * d.forearm;
       // Wrist extension turns the palm toward the ceiling, fingers toward the head.
       const double ext = rng.Uniform(55.0, 75.0) * kDeg, roll = rng.Normal(0, 12 * kDeg);
@@ -404,13 +405,15 @@ BodyBuild BuildPatient(Scene& scene, const BodyShape& shape, const Isometry3d& w
     if (hand_instances[side] < 0) continue;
     HandShape hs = shape.hand;
     hs.left = side == 0;
-    HandBuild hb = BuildHandOnArm(hs, pose, *wrist_frame, elbow, HandMats(m, side), hand_instances[side]);
+    HandBuild hb =
+        BuildHandOnArm(hs, pose, *wrist_frame, elbow, HandMats(m, side), hand_instances[side]);
     if (rest_on_support) {
       // Lift the hand so that it rests on (does not sink into) the table or the trunk.
       double sink = 0;
       for (int i = 0; i < kNumHandKeypoints; ++i) {
         const double surf = support_height(hb.keypoints_world[i]);
-        const double hgt = (hb.keypoints_world[i] - w.translation()).dot(up) - hb.keypoint_radius_m[i];
+        const double hgt =
+            (hb.keypoints_world[i] - w.translation()).dot(up) - hb.keypoint_radius_m[i];
         sink = std::max(sink, surf - hgt);
       }
       if (sink > 0) {
@@ -437,7 +440,8 @@ BodyBuild BuildPatient(Scene& scene, const BodyShape& shape, const Isometry3d& w
   }
   for (int side = 0; side < 2; ++side) {
     if (!out.hands[side]) continue;
-    for (const BlobPart& part : out.hands[side]->blob.parts) AppendSamples(part, &out.outline_world);
+    for (const BlobPart& part : out.hands[side]->blob.parts)
+      AppendSamples(part, &out.outline_world);
     scene.blobs.push_back(out.hands[side]->blob);
     out.instances_used.push_back(hand_instances[side]);
   }
@@ -525,12 +529,15 @@ BodyBuild BuildTechnician(Scene& scene, const BodyShape& shape, const Vec3d& fee
     const Vec3d toe_dir = Eigen::AngleAxisd(out_turn, up) * fwd;
     j.toe[side] = j.ankle[side] + toe_dir * (0.72 * d.foot) - up * (d.ankle_y - 0.01);
     const Vec3d foot_c = j.ankle[side] + toe_dir * (0.25 * d.foot) - up * (d.ankle_y - 0.035);
-    prims.Ellipsoid(MakePose(FrameYZ(toe_dir, up), foot_c), Vec3d(0.045, 0.5 * d.foot, 0.04), m.shoes);
+    prims.Ellipsoid(MakePose(FrameYZ(toe_dir, up), foot_c), Vec3d(0.045, 0.5 * d.foot, 0.04),
+                    m.shoes);
   }
   // Trunk (ellipsoid local axes: x width, y spine, z depth).
   prims.Ellipsoid(MakePose(body_rot, at(0, d.hip_y + 0.02 * d.h, 0)), d.pelvis_radii, m.bottom);
-  prims.Ellipsoid(MakePose(upper_rot, upper(at(0, d.hip_y + 0.13 * d.h, 0.01))), d.abdomen_radii, m.top);
-  prims.Ellipsoid(MakePose(upper_rot, upper(at(0, d.shoulder_y - 0.075 * d.h, 0))), d.chest_radii, m.top);
+  prims.Ellipsoid(MakePose(upper_rot, upper(at(0, d.hip_y + 0.13 * d.h, 0.01))), d.abdomen_radii,
+                  m.top);
+  prims.Ellipsoid(MakePose(upper_rot, upper(at(0, d.shoulder_y - 0.075 * d.h, 0))), d.chest_radii,
+                  m.top);
   j.pelvis = hip_centre;
   j.chest = upper(at(0, d.shoulder_y - 0.075 * d.h, 0));
   j.shoulder[0] = upper(shoulder0[0]);
@@ -541,10 +548,12 @@ BodyBuild BuildTechnician(Scene& scene, const BodyShape& shape, const Vec3d& fee
   const double head_y = d.h - d.head_radii.y();
   const Vec3d head_c = upper(at(0, head_y, 0.01));
   prims.Capsule(j.neck, upper(at(0, head_y - 0.5 * d.head_radii.y(), -0.005)), d.r_neck, m.skin);
-  const Mat3 head_rot = upper_rot * Eigen::AngleAxisd(rng.Normal(0, 15 * kDeg), Vec3d::UnitY()) *
-                        Eigen::AngleAxisd(rng.Uniform(0.0, 25.0) * kDeg, Vec3d::UnitX());  // look down
+  const Mat3 head_rot =
+      upper_rot * Eigen::AngleAxisd(rng.Normal(0, 15 * kDeg), Vec3d::UnitY()) *
+      Eigen::AngleAxisd(rng.Uniform(0.0, 25.0) * kDeg, Vec3d::UnitX());  // look down
   // Head local axes: x width, y crown, z face.
-  prims.Ellipsoid(MakePose(head_rot, head_c), Vec3d(d.head_radii.x(), d.head_radii.y(), d.head_radii.z()), m.skin);
+  prims.Ellipsoid(MakePose(head_rot, head_c),
+                  Vec3d(d.head_radii.x(), d.head_radii.y(), d.head_radii.z()), m.skin);
   j.head = head_c;
   j.head_top = head_c + head_rot.col(1) * d.head_radii.y();
   if (m.hair >= 0) {
@@ -574,7 +583,8 @@ BodyBuild BuildTechnician(Scene& scene, const BodyShape& shape, const Vec3d& fee
       elbow = SwivelElbow(s, wrist, d.upper_arm, d.forearm, lateral * 0.6 - up * 0.8,
                           frame.linear().col(1));
     } else {
-      // Relaxed: hanging at the side, slightly abducted, elbow a little bent forward, palm to the thigh.
+      // Relaxed: hanging at the side, slightly abducted, elbow a little bent forward, palm to the
+      // thigh.
       const double abd = rng.Uniform(3.0, 10.0) * kDeg, flex = rng.Uniform(8.0, 30.0) * kDeg;
       const Vec3d down_out = (-up * std::cos(abd) + lateral * std::sin(abd)).normalized();
       elbow = s + down_out * d.upper_arm;
@@ -588,8 +598,8 @@ BodyBuild BuildTechnician(Scene& scene, const BodyShape& shape, const Vec3d& fee
     if (hand_instances[side] < 0) continue;
     HandShape hs = shape.hand;
     hs.left = side == 0;
-    out.hands[side] = BuildHandOnArm(hs, hand_poses[side], frame, elbow, HandMats(m, side),
-                                     hand_instances[side]);
+    out.hands[side] =
+        BuildHandOnArm(hs, hand_poses[side], frame, elbow, HandMats(m, side), hand_instances[side]);
   }
 
   out.instances_used.push_back(body_instance);
@@ -599,7 +609,8 @@ BodyBuild BuildTechnician(Scene& scene, const BodyShape& shape, const Vec3d& fee
   }
   for (int side = 0; side < 2; ++side) {
     if (!out.hands[side]) continue;
-    for (const BlobPart& part : out.hands[side]->blob.parts) AppendSamples(part, &out.outline_world);
+    for (const BlobPart& part : out.hands[side]->blob.parts)
+      AppendSamples(part, &out.outline_world);
     scene.blobs.push_back(out.hands[side]->blob);
     out.instances_used.push_back(hand_instances[side]);
   }

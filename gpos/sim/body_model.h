@@ -20,7 +20,8 @@
 //
 //   BodyShape shape = BodyShape::Random(rng);
 //   BodyBuild tech = BuildTechnician(scene, shape, feet, yaw, {std::nullopt, wrist_target},
-//                                    {relaxed, ok}, materials, /*body_instance=*/10, {11, 12}, rng);
+//                                    {relaxed, ok}, materials, /*body_instance=*/10, {11, 12},
+//                                    rng);
 //   if (!tech.reached[1]) { ... the OK ring is not where it was asked for ... }
 #pragma once
 
@@ -47,14 +48,14 @@ struct BodyShape {
 
 struct BodyMaterials {
   int skin = 0;
-  int top = 0;       // scrubs top / gown: torso and shoulders
-  int bottom = 0;    // trousers: pelvis and legs (a patient's sheet is the room's job)
-  int hair = -1;     // hair cap over the back/top of the head; -1: bald / none
+  int top = 0;     // scrubs top / gown: torso and shoulders
+  int bottom = 0;  // trousers: pelvis and legs (a patient's sheet is the room's job)
+  int hair = -1;   // hair cap over the back/top of the head; -1: bald / none
   int shoes = 0;
   std::array<int, 2> hand = {0, 0};  // skin or a glove, per hand ([0] left, [1] right)
-  int sleeve = -1;   // forearm sleeve material; -1: the top's material
-  double sleeve_start_m = 0.30;      // from the wrist along the arm; >= forearm length: short sleeves
-                                     // that end on the upper arm that much further up
+  int sleeve = -1;                   // forearm sleeve material; -1: the top's material
+  double sleeve_start_m = 0.30;  // from the wrist along the arm; >= forearm length: short sleeves
+                                 // that end on the upper arm that much further up
 };
 
 enum class PatientArms {
@@ -76,8 +77,8 @@ struct PatientOptions {
 
 // Named joints of a built body, world metres.
 struct BodyJoints {
-  Vec3d head_top = Vec3d::Zero(), head = Vec3d::Zero(), neck = Vec3d::Zero(),
-        chest = Vec3d::Zero(), pelvis = Vec3d::Zero();
+  Vec3d head_top = Vec3d::Zero(), head = Vec3d::Zero(), neck = Vec3d::Zero(), chest = Vec3d::Zero(),
+        pelvis = Vec3d::Zero();
   std::array<Vec3d, 2> shoulder{}, elbow{}, wrist{}, hip{}, knee{}, ankle{}, toe{};
 };
 
@@ -90,7 +91,7 @@ struct BodyBuild {
   std::array<bool, 2> reached = {true, true};     // each wrist target met exactly
   double lean_rad = 0;                            // technician: torso lean toward the targets
   BodyJoints joints;
-  double upper_arm_m = 0, forearm_m = 0;          // arm segment lengths used by the IK
+  double upper_arm_m = 0, forearm_m = 0;  // arm segment lengths used by the IK
 };
 
 // A supine patient on the table. hand_instances[i] < 0 leaves that hand and forearm out. The Rng

@@ -153,7 +153,8 @@ TEST(PatientTest, EveryArmModeBuilds) {
         }
         if (mode == PatientArms::kGesturing) {
           EXPECT_GT(w.y(), 0.15);  // forearm up
-          EXPECT_GT(b.hands[side]->palm_normal_world.dot(Vec3d::UnitY()), 0.5);  // palm to the ceiling
+          EXPECT_GT(b.hands[side]->palm_normal_world.dot(Vec3d::UnitY()),
+                    0.5);  // palm to the ceiling
         }
       }
       // The outline covers the hands and the head.
@@ -283,7 +284,8 @@ TEST(TechnicianTest, ReportsAnUnreachableTarget) {
   ExpectHandOnArm(b, 0);
   // The hand keeps the target's orientation.
   EXPECT_LT(Eigen::Quaterniond(b.hands[0]->world_from_wrist.linear())
-                .angularDistance(Eigen::Quaterniond(target.linear())), 1e-9);
+                .angularDistance(Eigen::Quaterniond(target.linear())),
+            1e-9);
 }
 
 TEST(TechnicianTest, DeterministicAndFacesYaw) {

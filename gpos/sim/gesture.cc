@@ -7,10 +7,10 @@ namespace gpos::sim {
 namespace {
 
 constexpr std::array<const char*, kNumGestures> kNames = {
-    "call",  "dislike", "fist",           "four",  "like",          "mute",
-    "ok",    "one",     "palm",           "peace", "peace_inverted", "rock",
-    "stop",  "stop_inverted", "three",    "three2", "two_up",       "two_up_inverted",
-    "relaxed", "holding", "almost_ok",    "pinch_curled"};
+    "call",    "dislike",       "fist",      "four",        "like",           "mute",
+    "ok",      "one",           "palm",      "peace",       "peace_inverted", "rock",
+    "stop",    "stop_inverted", "three",     "three2",      "two_up",         "two_up_inverted",
+    "relaxed", "holding",       "almost_ok", "pinch_curled"};
 
 }  // namespace
 

@@ -16,29 +16,29 @@ namespace gpos::sim {
 
 enum class Gesture : int {
   // HaGRID (v1/v2 core 18), in HaGRID's order.
-  kCall = 0,        // thumb + little finger out, others curled ("phone")
-  kDislike,         // thumbs down
+  kCall = 0,  // thumb + little finger out, others curled ("phone")
+  kDislike,   // thumbs down
   kFist,
-  kFour,            // four fingers up, thumb folded
-  kLike,            // thumbs up
-  kMute,            // index up (on the lips), others curled, palm sideways
-  kOk,              // thumb and index tips touching in a ring, other three extended
-  kOne,             // index up
-  kPalm,            // all five extended and spread
-  kPeace,           // index + middle in a V
-  kPeaceInverted,   // V pointing down
-  kRock,            // index + little up
-  kStop,            // flat hand, fingers together
-  kStopInverted,    // flat hand pointing down
-  kThree,           // thumb + index + middle
-  kThree2,          // index + middle + ring
-  kTwoUp,           // index + middle together, up
-  kTwoUpInverted,   // index + middle together, down
+  kFour,           // four fingers up, thumb folded
+  kLike,           // thumbs up
+  kMute,           // index up (on the lips), others curled, palm sideways
+  kOk,             // thumb and index tips touching in a ring, other three extended
+  kOne,            // index up
+  kPalm,           // all five extended and spread
+  kPeace,          // index + middle in a V
+  kPeaceInverted,  // V pointing down
+  kRock,           // index + little up
+  kStop,           // flat hand, fingers together
+  kStopInverted,   // flat hand pointing down
+  kThree,          // thumb + index + middle
+  kThree2,         // index + middle + ring
+  kTwoUp,          // index + middle together, up
+  kTwoUpInverted,  // index + middle together, down
   // The twin's own classes (hard negatives and distractors).
-  kRelaxed,         // every joint mildly flexed
-  kHolding,         // a grasp, as if holding a coil edge or a cable
-  kAlmostOk,        // the "ok" ring open by 8-25 mm between the tip surfaces
-  kPinchCurled,     // thumb-index pinch with middle, ring and little curled
+  kRelaxed,      // every joint mildly flexed
+  kHolding,      // a grasp, as if holding a coil edge or a cable
+  kAlmostOk,     // the "ok" ring open by 8-25 mm between the tip surfaces
+  kPinchCurled,  // thumb-index pinch with middle, ring and little curled
   kNumGestures
 };
 

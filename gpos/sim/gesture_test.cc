@@ -26,10 +26,10 @@ TEST(GestureTest, NamesRoundTripAndAreUnique) {
 
 TEST(GestureTest, HagridOrder) {
   // HaGRID's class list, in its order.
-  const char* kHagrid[] = {"call",   "dislike",        "fist",  "four",          "like",
-                           "mute",   "ok",             "one",   "palm",          "peace",
-                           "peace_inverted", "rock",   "stop",  "stop_inverted", "three",
-                           "three2", "two_up",         "two_up_inverted"};
+  const char* kHagrid[] = {
+      "call", "dislike",       "fist",  "four",   "like",           "mute",
+      "ok",   "one",           "palm",  "peace",  "peace_inverted", "rock",
+      "stop", "stop_inverted", "three", "three2", "two_up",         "two_up_inverted"};
   for (int i = 0; i < kNumHagridGestures; ++i) {
     EXPECT_STREQ(GestureName(static_cast<Gesture>(i)), kHagrid[i]);
     EXPECT_TRUE(IsHagridGesture(static_cast<Gesture>(i)));

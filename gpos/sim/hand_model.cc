@@ -10,6 +10,7 @@
 //   0.13 L distal of the wrist on the radial side.
 #include "gpos/sim/hand_model.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -28,17 +29,17 @@ Mat3 Rz(double a) { return Eigen::AngleAxisd(a, Vec3d::UnitZ()).toRotationMatrix
 // Right-hand finger geometry. mcp: (x in palm widths, y in hand lengths, z in palm widths).
 struct FingerGeom {
   double mcp_x_w, mcp_y_l, mcp_z_w;
-  double fan_deg;         // base direction turned toward the thumb (+x)
-  double plane_tilt_deg;  // flexion plane tilted so flexed fingers converge toward the thenar
+  double fan_deg;               // base direction turned toward the thumb (+x)
+  double plane_tilt_deg;        // flexion plane tilted so flexed fingers converge toward the thenar
   std::array<double, 3> len_l;  // proximal, middle, distal (+ pad) phalanx, hand lengths
   double radius_mult;
-  double abd_sign;        // +1: abduction turns toward the thumb
+  double abd_sign;  // +1: abduction turns toward the thumb
 };
 constexpr FingerGeom kFingerGeom[4] = {
-    {0.265, 0.465, 0.03, 4.0, -2.0, {0.235, 0.148, 0.106}, 0.98, +1},   // index
-    {0.000, 0.480, 0.00, 0.0, 3.0, {0.255, 0.160, 0.105}, 1.00, +1},    // middle
-    {-0.235, 0.455, 0.03, -4.0, 7.0, {0.240, 0.155, 0.105}, 0.94, -1},  // ring
-    {-0.450, 0.415, 0.07, -9.0, 12.0, {0.190, 0.115, 0.095}, 0.84, -1}, // little
+    {0.265, 0.465, 0.03, 4.0, -2.0, {0.235, 0.148, 0.106}, 0.98, +1},    // index
+    {0.000, 0.480, 0.00, 0.0, 3.0, {0.255, 0.160, 0.105}, 1.00, +1},     // middle
+    {-0.235, 0.455, 0.03, -4.0, 7.0, {0.240, 0.155, 0.105}, 0.94, -1},   // ring
+    {-0.450, 0.415, 0.07, -9.0, 12.0, {0.190, 0.115, 0.095}, 0.84, -1},  // little
 };
 constexpr std::array<double, 3> kPhalanxTaper = {1.0, 0.90, 0.82};
 // Thumb: CMC position (W, L, W), neutral metacarpal direction (azimuth from +y toward +x,
@@ -186,13 +187,13 @@ void AppendHandParts(const HandShape& s, const Skeleton& sk, std::vector<BlobPar
   const double base_x[4] = {0.16, -0.01, -0.16, -0.29};
   for (int f = 0; f < 4; ++f) {
     const int mcp = kIndexMcp + 4 * f;
-    parts->push_back(Capsule(Vec3d(base_x[f] * w, 0.11 * k, 0.02 * w), kp[mcp],
-                             0.92 * sk.radius[mcp]));
+    parts->push_back(
+        Capsule(Vec3d(base_x[f] * w, 0.11 * k, 0.02 * w), kp[mcp], 0.92 * sk.radius[mcp]));
   }
   parts->push_back(Capsule(kp[kIndexMcp] + Vec3d(0, 0, 0.025 * w),
                            kp[kLittleMcp] + Vec3d(0.02 * w, 0, 0.02 * w), 0.125 * w));
-  parts->push_back(Capsule(Vec3d(0.20 * w, 0.10 * k, 0.06 * w), Vec3d(-0.27 * w, 0.10 * k, 0.06 * w),
-                           0.165 * w));
+  parts->push_back(Capsule(Vec3d(0.20 * w, 0.10 * k, 0.06 * w),
+                           Vec3d(-0.27 * w, 0.10 * k, 0.06 * w), 0.165 * w));
   // Hypothenar eminence (ulnar heel of the palm).
   parts->push_back(Ellipsoid(Vec3d(-0.32 * w, 0.22 * k, 0.08 * w), Rz(8 * kDeg),
                              Vec3d(0.12 * w, 0.14 * k, 0.12 * w)));
@@ -202,7 +203,8 @@ void AppendHandParts(const HandShape& s, const Skeleton& sk, std::vector<BlobPar
     const Vec3d palm_pt(0.05 * w, 0.20 * k, 0.10 * w);
     const Vec3d c = 0.65 * (cmc + 0.45 * (mcp - cmc)) + 0.35 * palm_pt;
     const Mat3 rot = FrameYZ(mcp - cmc, Vec3d::UnitZ());
-    parts->push_back(Ellipsoid(c, rot, Vec3d(0.17 * w, 0.26 * (mcp - cmc).norm() + 0.04 * k, 0.15 * w)));
+    parts->push_back(
+        Ellipsoid(c, rot, Vec3d(0.17 * w, 0.26 * (mcp - cmc).norm() + 0.04 * k, 0.15 * w)));
   }
   // Digits: capsules per phalanx, tapering, the distal one ending exactly at the tip keypoint.
   for (int d = 0; d < kNumFingers; ++d) {
@@ -248,26 +250,32 @@ double ForearmRadius(const HandShape& shape, double s) {
 }
 
 void AppendForearm(const HandShape& shape, const Isometry3d& world_from_wrist,
-                   const Vec3d& axis_world, double forearm_length_m, const HandMaterials& m,
-                   std::vector<BlobPart>* parts) {
+                   const Isometry3d& world_from_hand, const Vec3d& axis_world,
+                   double forearm_length_m, const HandMaterials& m, std::vector<BlobPart>* parts) {
   const double w = shape.palm_width_m;
   const Vec3d origin = world_from_wrist.translation();
-  // Wrist: flattened across the radius/ulna, the hand's (glove's) material.
-  const Mat3 wrist_rot = FrameYZ(-axis_world, world_from_wrist.linear().col(2));
-  parts->push_back(Ellipsoid(origin + axis_world * 0.012, wrist_rot,
-                             Vec3d(0.33 * w, 0.032, 0.22 * w)));
+  // Wrist: flattened across the radius/ulna, the hand's (glove's) material. It follows the
+  // hand's roll (forearm pronation turns the distal forearm with the hand), not its flexion.
+  Vec3d flat = world_from_hand.linear().col(2);
+  flat -= flat.dot(axis_world) * axis_world;
+  if (flat.norm() < 0.3) flat = world_from_wrist.linear().col(2);
+  const Mat3 wrist_rot = FrameYZ(-axis_world, flat);
+  parts->push_back(
+      Ellipsoid(origin + axis_world * 0.012, wrist_rot, Vec3d(0.33 * w, 0.032, 0.22 * w)));
   if (forearm_length_m <= 0.02) return;
   const bool has_sleeve = m.sleeve >= 0 && m.sleeve_start_m < forearm_length_m;
-  const double skin_end = has_sleeve ? std::min(forearm_length_m, m.sleeve_start_m + 0.02)
-                                     : forearm_length_m;
-  // Skin: short capsules whose radii follow the forearm's taper (a capsule chain approximating a cone).
+  const double skin_end =
+      has_sleeve ? std::min(forearm_length_m, m.sleeve_start_m + 0.02) : forearm_length_m;
+  // Skin: short capsules whose radii follow the forearm's taper (a capsule chain approximating a
+  // cone).
   const double s0 = 0.02;
   const int n = std::max(1, static_cast<int>(std::ceil((skin_end - s0) / 0.035)));
   for (int i = 0; i < n; ++i) {
     const double sa = s0 + (skin_end - s0) * i / n, sb = s0 + (skin_end - s0) * (i + 1) / n;
     if (sb - sa < 1e-4) continue;
     const double r = ForearmRadius(shape, 0.5 * (sa + sb));
-    parts->push_back(Capsule(origin + axis_world * sa, origin + axis_world * sb, r, m.forearm_skin));
+    parts->push_back(
+        Capsule(origin + axis_world * sa, origin + axis_world * sb, r, m.forearm_skin));
   }
   if (!has_sleeve) return;
   // Sleeve: a loose tube over the forearm from sleeve_start to the elbow.
@@ -298,6 +306,7 @@ HandBuild Build(const HandShape& shape, const HandPose& pose_in, const Isometry3
   }
   out.palm_normal_world = out.world_from_hand.linear().col(2);
   out.tip_gap_m = SkeletonTipGap(sk);
+  out.ring_normal_world = out.world_from_hand.linear() * RingNormalLocal(shape, pose);
   std::vector<BlobPart> local_parts;
   AppendHandParts(shape, sk, &local_parts);
   out.blob.parts.reserve(local_parts.size() + 12);
@@ -305,8 +314,8 @@ HandBuild Build(const HandShape& shape, const HandPose& pose_in, const Isometry3
     out.blob.parts.push_back(TransformPart(p, out.world_from_hand, shape.left));
   }
   out.num_hand_parts = static_cast<int>(out.blob.parts.size());
-  AppendForearm(shape, world_from_wrist, forearm_axis_world, forearm_length_m, materials,
-                &out.blob.parts);
+  AppendForearm(shape, world_from_wrist, out.world_from_hand, forearm_axis_world, forearm_length_m,
+                materials, &out.blob.parts);
   out.blob.smooth_m = std::clamp(0.6 * shape.finger_radius_m, 0.005, 0.006);
   out.blob.material = materials.skin_or_glove;
   out.blob.instance = instance;
@@ -332,9 +341,7 @@ ThumbPose ToThumb(const ThumbDeg& d) {
 // Natural resting spread (deg) of index..little when "together".
 constexpr double kRestAbdDeg[4] = {2, 0, 2, 5};
 
-FingerDeg Extended(int f, double spread_deg = 0) {
-  return {3, kRestAbdDeg[f] + spread_deg, 4, 3};
-}
+FingerDeg Extended(int f, double spread_deg = 0) { return {3, kRestAbdDeg[f] + spread_deg, 4, 3}; }
 FingerDeg Curled(int f) {
   // Fist: more MCP flexion toward the little finger.
   return {84.0 + 2.0 * f, 0, 102, 60};
@@ -416,8 +423,8 @@ double ContactGap(const Skeleton& sk, const ContactGoal& goal) {
 
 void LimitArrays(HandPoseAngles* lo, HandPoseAngles* hi) {
   const HandJointLimits& l = HandLimits();
-  const JointRange thumb[5] = {l.thumb_cmc_flex, l.thumb_cmc_abd, l.thumb_cmc_rot,
-                               l.thumb_mcp_flex, l.thumb_ip_flex};
+  const JointRange thumb[5] = {l.thumb_cmc_flex, l.thumb_cmc_abd, l.thumb_cmc_rot, l.thumb_mcp_flex,
+                               l.thumb_ip_flex};
   for (int i = 0; i < 5; ++i) {
     (*lo)[i] = thumb[i].min_rad;
     (*hi)[i] = thumb[i].max_rad;
@@ -432,7 +439,8 @@ void LimitArrays(HandPoseAngles* lo, HandPoseAngles* hi) {
 }
 
 // Residuals (metres): gap error, thumb tip keypoint to the target's end keypoint (weighted), and a
-// pull toward the canonical pose x0 (thumb softly, index firmly: the index curl sets the ring size).
+// pull toward the canonical pose x0 (thumb softly, index firmly: the index curl sets the ring
+// size).
 int ContactResiduals(const HandShape& shape, const HandPose& base, const HandPoseAngles& x,
                      const HandPoseAngles& x0, const ContactGoal& goal, int num_params, double* r) {
   HandPose p = base;
@@ -586,9 +594,9 @@ HandShape HandShape::Random(Rng& rng) {
 
 const HandJointLimits& HandLimits() {
   static const HandJointLimits kLimits = {
-      {-20 * kDeg, 90 * kDeg}, {-20 * kDeg, 20 * kDeg}, {0, 110 * kDeg}, {0, 80 * kDeg},
-      {-25 * kDeg, 55 * kDeg}, {-10 * kDeg, 75 * kDeg}, {-20 * kDeg, 65 * kDeg},
-      {-10 * kDeg, 65 * kDeg}, {-15 * kDeg, 85 * kDeg}};
+      {-20 * kDeg, 90 * kDeg}, {-20 * kDeg, 20 * kDeg}, {0, 110 * kDeg},
+      {0, 80 * kDeg},          {-25 * kDeg, 55 * kDeg}, {-10 * kDeg, 75 * kDeg},
+      {-20 * kDeg, 65 * kDeg}, {-10 * kDeg, 65 * kDeg}, {-15 * kDeg, 85 * kDeg}};
   return kLimits;
 }
 
@@ -708,9 +716,8 @@ HandPose MakeGesturePose(Gesture g, const HandShape& shape, Rng& rng, double jit
       thumb_rests_on = kRingDip;
       break;
     case G::kRelaxed:
-      p = FromDeg({8, 18, 12, 12, 12},
-                  {FingerDeg{15, 4, 22, 12}, FingerDeg{20, 1, 28, 14}, FingerDeg{25, 3, 32, 16},
-                   FingerDeg{30, 6, 35, 18}});
+      p = FromDeg({8, 18, 12, 12, 12}, {FingerDeg{15, 4, 22, 12}, FingerDeg{20, 1, 28, 14},
+                                        FingerDeg{25, 3, 32, 16}, FingerDeg{30, 6, 35, 18}});
       for (auto& f : p.fingers) {
         const double s = rng.Uniform(0.6, 1.5);
         f.mcp_flex_rad *= s;
@@ -791,10 +798,12 @@ HandPose BlendPoses(const HandPose& a, const HandPose& b, double t) {
   return out;
 }
 
-HandBuild BuildHand(const HandShape& shape, const HandPose& pose, const Isometry3d& world_from_wrist,
-                    const HandMaterials& materials, int instance) {
+HandBuild BuildHand(const HandShape& shape, const HandPose& pose,
+                    const Isometry3d& world_from_wrist, const HandMaterials& materials,
+                    int instance) {
   const Vec3d axis = -world_from_wrist.linear().col(1).normalized();
-  return Build(shape, pose, world_from_wrist, axis, materials.forearm_length_m, materials, instance);
+  return Build(shape, pose, world_from_wrist, axis, materials.forearm_length_m, materials,
+               instance);
 }
 
 HandBuild BuildHandOnArm(const HandShape& shape, const HandPose& pose,
@@ -816,6 +825,18 @@ HandKeypoints3d HandKeypointsLocal(const HandShape& shape, const HandPose& pose)
 
 double TipGap(const HandShape& shape, const HandPose& pose) {
   return SkeletonTipGap(ComputeSkeleton(shape, pose));
+}
+
+Vec3d RingNormalLocal(const HandShape& shape, const HandPose& pose) {
+  const HandKeypoints3d kp = HandKeypointsLocal(shape, pose);
+  const Vec3d c = RingCentre(kp);
+  Mat3 cov = Mat3::Zero();
+  for (int i : RingLoopKeypoints()) cov += (kp[i] - c) * (kp[i] - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(cov);
+  Vec3d n = eig.eigenvectors().col(0).normalized();
+  const double thumb_side = shape.left ? -1.0 : 1.0;
+  if (n.x() * thumb_side < 0) n = -n;
+  return n;
 }
 
 Isometry3d WristPoseForRingAt(const HandShape& shape, const HandPose& pose,

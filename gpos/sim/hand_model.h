@@ -40,11 +40,11 @@ namespace gpos::sim {
 inline constexpr int kNumFingers = 5;
 
 struct HandShape {
-  double length_m = 0.185;         // wrist joint centre to middle fingertip, straight hand (0.165-0.205)
-  double palm_width_m = 0.085;     // across the index..little MCP knuckles (0.075-0.095)
-  double finger_radius_m = 0.0085; // middle finger proximal phalanx radius (0.0075-0.010)
+  double length_m = 0.185;  // wrist joint centre to middle fingertip, straight hand (0.165-0.205)
+  double palm_width_m = 0.085;      // across the index..little MCP knuckles (0.075-0.095)
+  double finger_radius_m = 0.0085;  // middle finger proximal phalanx radius (0.0075-0.010)
   std::array<double, kNumFingers> finger_scale = {1, 1, 1, 1, 1};  // length jitter, thumb..little
-  bool left = false;               // mirror of the right hand in the hand frame (x -> -x)
+  bool left = false;  // mirror of the right hand in the hand frame (x -> -x)
 
   // Anthropometric draw: length ~ N(0.185, 0.011) clipped, width and radius correlated with it,
   // finger_scale ~ N(1, 0.025) clipped to [0.94, 1.06], left with probability 0.5.
@@ -65,7 +65,8 @@ struct FingerPose {
 struct ThumbPose {
   double cmc_flex_rad = 0;  // about the palm normal; > 0 swings the thumb toward the fingers
   double cmc_abd_rad = 0;   // palmar abduction; > 0 lifts the thumb in front of the palm (+z)
-  double cmc_rot_rad = 0;   // axial rotation of the metacarpal; > 0 turns the pulp toward the fingers (opposition)
+  // Axial rotation of the metacarpal; > 0 turns the pulp toward the fingers (opposition).
+  double cmc_rot_rad = 0;
   double mcp_flex_rad = 0;  // > 0 bends toward the thumb pulp
   double ip_flex_rad = 0;
 };
@@ -77,7 +78,7 @@ struct JointRange {
 
 // Joint limits enforced by HandPose::Clamp().
 struct HandJointLimits {
-  JointRange mcp_flex, mcp_abd, pip_flex, dip_flex;                    // fingers
+  JointRange mcp_flex, mcp_abd, pip_flex, dip_flex;  // fingers
   JointRange thumb_cmc_flex, thumb_cmc_abd, thumb_cmc_rot, thumb_mcp_flex, thumb_ip_flex;
 };
 // MCP flex -20..90°, abduction ±20°, PIP 0..110°, DIP 0..80°; thumb CMC flex -25..55°,
@@ -107,10 +108,10 @@ struct HandPose {
 
 // The canonical pose of a gesture with per-hand random variation (a few degrees per joint, times
 // `jitter`; jitter = 0 gives the canonical pose of the draw's ring size / finger extension).
-// The thumb of the ring gestures and of the gestures with the thumb pressed on curled fingers (fist,
-// one, mute, peace, rock, three2, two_up, four) is placed by a small IK on the thumb (and, for the
-// rings, the index) joints, inside HandLimits(). Guarantees, with HandBuild::tip_gap_m the surface
-// gap between the thumb and index distal capsules:
+// The thumb of the ring gestures and of the gestures with the thumb pressed on curled fingers
+// (fist, one, mute, peace, rock, three2, two_up, four) is placed by a small IK on the thumb (and,
+// for the rings, the index) joints, inside HandLimits(). Guarantees, with HandBuild::tip_gap_m the
+// surface gap between the thumb and index distal capsules:
 //   kOk, kPinchCurled: -0.0015 <= tip_gap_m <= 0: the pads touch, pressed by 0.5 mm (0.48-0.52 mm
 //     over 1000 draws); the tip KEYPOINTS are then within 9 mm of each other (< the sum of the two
 //     tip radii + 3 mm); the index curl (ring size) and the other fingers' extension vary;
@@ -122,28 +123,32 @@ HandPose BlendPoses(const HandPose& a, const HandPose& b, double t);
 
 // Material indices (into Scene::materials) for a hand and its forearm.
 struct HandMaterials {
-  int skin_or_glove = 0;          // hand and wrist (a glove ends at the wrist)
-  int forearm_skin = 0;           // bare forearm
-  int sleeve = -1;                // sleeve material; -1: no sleeve (bare forearm to the elbow)
-  double sleeve_start_m = 0.12;   // distance from the wrist along the forearm where the sleeve begins (0.02-0.25)
-  double forearm_length_m = 0.26; // wrist to elbow; <= 0: no forearm (hand + wrist only)
+  int skin_or_glove = 0;  // hand and wrist (a glove ends at the wrist)
+  int forearm_skin = 0;   // bare forearm
+  int sleeve = -1;        // sleeve material; -1: no sleeve (bare forearm to the elbow)
+  // Distance from the wrist along the forearm where the sleeve begins (0.02-0.25).
+  double sleeve_start_m = 0.12;
+  double forearm_length_m = 0.26;  // wrist to elbow; <= 0: no forearm (hand + wrist only)
 };
 
 struct HandBuild {
   HandKeypoints3d keypoints_world;  // 21 keypoints, gpos/core/hand.h order, world metres
-  std::array<double, kNumHandKeypoints> keypoint_radius_m;  // finger radius at each keypoint (wrist: half wrist thickness)
-  SdfBlob blob;                     // hand parts first, then wrist/forearm/sleeve parts
-  int num_hand_parts = 0;           // blob.parts[0, num_hand_parts) are the hand proper (palm + fingers)
+  // Finger radius at each keypoint (wrist: a fifth of the palm width), metres.
+  std::array<double, kNumHandKeypoints> keypoint_radius_m{};
+  SdfBlob blob;            // hand parts first, then wrist/forearm/sleeve parts
+  int num_hand_parts = 0;  // blob.parts[0, num_hand_parts) are the hand proper (palm + fingers)
   Vec3d palm_normal_world = Vec3d::UnitZ();  // unit, out of the palm
-  double tip_gap_m = 0;             // thumb-tip to index-tip surface gap (distal capsules); <= 0 touching
+  double tip_gap_m = 0;  // thumb-tip to index-tip surface gap (distal capsules); <= 0 touching
+  Vec3d ring_normal_world = Vec3d::UnitX();  // thumb-index loop normal (RingNormalLocal), unit
   Isometry3d world_from_wrist = Isometry3d::Identity();  // the arm frame passed in
   Isometry3d world_from_hand = Isometry3d::Identity();   // world_from_wrist * pose.wrist
 };
 
 // Forward kinematics + blob. The forearm runs from the wrist along the arm frame's -y for
 // materials.forearm_length_m; the blob gets `instance` and materials.skin_or_glove.
-HandBuild BuildHand(const HandShape& shape, const HandPose& pose, const Isometry3d& world_from_wrist,
-                    const HandMaterials& materials, int instance);
+HandBuild BuildHand(const HandShape& shape, const HandPose& pose,
+                    const Isometry3d& world_from_wrist, const HandMaterials& materials,
+                    int instance);
 // The same, with the forearm running from the wrist to `elbow_world` (its length replaces
 // materials.forearm_length_m): bodies use it so the forearm meets their upper arm.
 HandBuild BuildHandOnArm(const HandShape& shape, const HandPose& pose,
@@ -154,9 +159,13 @@ HandBuild BuildHandOnArm(const HandShape& shape, const HandPose& pose,
 HandKeypoints3d HandKeypointsLocal(const HandShape& shape, const HandPose& pose);
 // Thumb/index distal surface gap of a pose (what BuildHand reports as tip_gap_m), metres.
 double TipGap(const HandShape& shape, const HandPose& pose);
+// Unit normal, in the HAND frame, of the best-fit plane through the ring loop keypoints
+// (RingLoopKeypoints()), pointing to the thumb side. A camera looking along this normal sees
+// through the "O" of an OK; one looking across it sees the ring edge-on.
+Vec3d RingNormalLocal(const HandShape& shape, const HandPose& pose);
 
-// The world_from_wrist (arm frame, as BuildHand takes it) that puts RingCentre(keypoints) exactly at
-// ring_centre_world with the HAND frame oriented as hand_orientation_world (world_from_hand
+// The world_from_wrist (arm frame, as BuildHand takes it) that puts RingCentre(keypoints) exactly
+// at ring_centre_world with the HAND frame oriented as hand_orientation_world (world_from_hand
 // rotation; pose.wrist is accounted for).
 Isometry3d WristPoseForRingAt(const HandShape& shape, const HandPose& pose,
                               const Vec3d& ring_centre_world,

@@ -67,7 +67,7 @@ TEST(HandShapeTest, RandomWithinAnthropometricRanges) {
 }
 
 TEST(HandKinematicsTest, KeypointOrderAndProportions) {
-  HandShape s;  // defaults, right hand
+  HandShape s;          // defaults, right hand
   const HandPose flat;  // all joints 0: fingers straight
   const HandKeypoints3d kp = HandKeypointsLocal(s, flat);
   EXPECT_EQ(kp[kWrist], Vec3d::Zero());
@@ -109,7 +109,8 @@ TEST(HandKinematicsTest, FingerScaleLengthensFinger) {
   HandShape s;
   HandShape longer = s;
   longer.finger_scale[1] = 1.05;
-  const HandKeypoints3d a = HandKeypointsLocal(s, HandPose()), b = HandKeypointsLocal(longer, HandPose());
+  const HandKeypoints3d a = HandKeypointsLocal(s, HandPose()),
+                        b = HandKeypointsLocal(longer, HandPose());
   const double la = (a[kIndexTip] - a[kIndexMcp]).norm(), lb = (b[kIndexTip] - b[kIndexMcp]).norm();
   EXPECT_NEAR(lb / la, 1.05, 1e-9);
 }
@@ -167,7 +168,8 @@ TEST(HandPoseTest, BlendPoses) {
   EXPECT_NEAR(e.wrist.angularDistance(b.wrist), 0, 1e-9);
   const HandPose m = BlendPoses(a, b, 0.5);
   EXPECT_TRUE(m.WithinLimits());
-  EXPECT_NEAR(m.fingers[2].pip_flex_rad, 0.5 * (a.fingers[2].pip_flex_rad + b.fingers[2].pip_flex_rad), 1e-12);
+  EXPECT_NEAR(m.fingers[2].pip_flex_rad,
+              0.5 * (a.fingers[2].pip_flex_rad + b.fingers[2].pip_flex_rad), 1e-12);
 }
 
 TEST(GesturePoseTest, EveryGestureBuildsFiniteWithinLimits) {
@@ -178,7 +180,8 @@ TEST(GesturePoseTest, EveryGestureBuildsFiniteWithinLimits) {
       const HandShape s = HandShape::Random(rng);
       const HandPose p = MakeGesturePose(g, s, rng);
       EXPECT_TRUE(p.WithinLimits()) << GestureName(g);
-      const HandBuild b = BuildHand(s, p, Pose(RandomRotation(rng), Vec3d(0.1, 1.0, -0.3)), Mats(), 7);
+      const HandBuild b =
+          BuildHand(s, p, Pose(RandomRotation(rng), Vec3d(0.1, 1.0, -0.3)), Mats(), 7);
       EXPECT_TRUE(AllFinite(b.keypoints_world)) << GestureName(g);
       EXPECT_NEAR(b.palm_normal_world.norm(), 1.0, 1e-9);
       EXPECT_EQ(b.blob.instance, 7);
@@ -259,6 +262,24 @@ TEST(GesturePoseTest, RingCentreLiesBetweenThumbAndIndex) {
   }
 }
 
+// Background shows through the "O": the line through the ring centre along the ring normal
+// misses the hand entirely.
+TEST(GesturePoseTest, OkRingIsOpenAlongItsNormal) {
+  for (int seed = 0; seed < 100; ++seed) {
+    Rng rng(4500 + seed);
+    const HandShape s = HandShape::Random(rng);
+    const HandPose p = MakeGesturePose(Gesture::kOk, s, rng);
+    const HandBuild b = BuildHand(s, p, Pose(RandomRotation(rng), Vec3d(0, 1, 0)), Mats(), 1);
+    const Vec3d c = RingCentre(b.keypoints_world), n = b.ring_normal_world;
+    EXPECT_NEAR(n.norm(), 1.0, 1e-9);
+    EXPECT_NEAR((b.world_from_hand.linear() * RingNormalLocal(s, p) - n).norm(), 0, 1e-12);
+    EXPECT_GT(BlobDistance(b.blob, c), 0.003) << "seed " << seed;
+    for (double t = -0.15; t <= 0.15; t += 0.002) {
+      ASSERT_GT(BlobDistance(b.blob, c + t * n), 0.0) << "seed " << seed << " t " << t;
+    }
+  }
+}
+
 TEST(GesturePoseTest, JitterZeroIsCanonicalAndJitterVaries) {
   HandShape s;
   Rng r1(5), r2(5), r3(6);
@@ -287,7 +308,9 @@ TEST(GesturePoseTest, InvertedGesturesPointAwayFromTheForearm) {
   const HandBuild u = BuildHand(s, upright, Isometry3d::Identity(), Mats(), 1);
   ASSERT_EQ(u.blob.parts.size() - u.num_hand_parts, b.blob.parts.size() - b.num_hand_parts);
   for (size_t i = 0; i + b.num_hand_parts < b.blob.parts.size(); ++i) {
-    EXPECT_NEAR((u.blob.parts[u.num_hand_parts + i].a - b.blob.parts[b.num_hand_parts + i].a).norm(), 0, 1e-12);
+    EXPECT_NEAR(
+        (u.blob.parts[u.num_hand_parts + i].a - b.blob.parts[b.num_hand_parts + i].a).norm(), 0,
+        1e-12);
   }
 }
 
@@ -302,7 +325,8 @@ TEST(HandBlobTest, SurfaceEndsAtTheFingertips) {
       Rng rng(5000 + seed);
       HandShape s = HandShape::Random(rng);
       const HandPose p = MakeGesturePose(g, s, rng);
-      const HandBuild b = BuildHand(s, p, Pose(RandomRotation(rng), Vec3d(0.2, 0.9, 0.4)), Mats(), 1);
+      const HandBuild b =
+          BuildHand(s, p, Pose(RandomRotation(rng), Vec3d(0.2, 0.9, 0.4)), Mats(), 1);
       for (int t : tips) {
         const double d = BlobDistance(b.blob, b.keypoints_world[t]);
         const bool pressed = g == Gesture::kFist && t != kThumbTip;
@@ -360,7 +384,8 @@ TEST(HandBuildTest, DeterministicForASeed) {
     const HandPose pb = MakeGesturePose(static_cast<Gesture>(gi), sb, b);
     const HandBuild ba = BuildHand(sa, pa, Isometry3d::Identity(), Mats(), 1);
     const HandBuild bb = BuildHand(sb, pb, Isometry3d::Identity(), Mats(), 1);
-    for (int i = 0; i < kNumHandKeypoints; ++i) EXPECT_EQ(ba.keypoints_world[i], bb.keypoints_world[i]);
+    for (int i = 0; i < kNumHandKeypoints; ++i)
+      EXPECT_EQ(ba.keypoints_world[i], bb.keypoints_world[i]);
     ASSERT_EQ(ba.blob.parts.size(), bb.blob.parts.size());
     for (size_t i = 0; i < ba.blob.parts.size(); ++i) {
       EXPECT_EQ(ba.blob.parts[i].a, bb.blob.parts[i].a);
@@ -423,7 +448,8 @@ TEST(HandBuildTest, HandAngleFollowsInPlaneRotation) {
   const Vec3d cam_pos(0.05, 2.6, 0.1);
   auto project = [&](const HandKeypoints3d& kp) {
     HandKeypoints2d out;
-    for (int i = 0; i < kNumHandKeypoints; ++i) out[i] = *cam.Project(r_cam_world * (kp[i] - cam_pos));
+    for (int i = 0; i < kNumHandKeypoints; ++i)
+      out[i] = *cam.Project(r_cam_world * (kp[i] - cam_pos));
     return out;
   };
   Rng rng(13);
@@ -470,7 +496,8 @@ TEST(BlobDistanceTest, PartsAndSmoothUnion) {
   EXPECT_LE(BlobDistance(blob, q), std::min(BlobPartDistance(cap, q), BlobPartDistance(ell, q)));
   // Far apart parts: the union is the plain minimum.
   EXPECT_NEAR(BlobDistance(blob, Vec3d(0.02, 0.05, 0)), 0.01, 1e-12);
-  EXPECT_NEAR(SegmentDistance(Vec3d(0, 0, 0), Vec3d(1, 0, 0), Vec3d(0.5, 1, -1), Vec3d(0.5, 1, 1)), 1.0, 1e-12);
+  EXPECT_NEAR(SegmentDistance(Vec3d(0, 0, 0), Vec3d(1, 0, 0), Vec3d(0.5, 1, -1), Vec3d(0.5, 1, 1)),
+              1.0, 1e-12);
 }
 
 }  // namespace
