@@ -839,6 +839,26 @@ Vec3d RingNormalLocal(const HandShape& shape, const HandPose& pose) {
   return n;
 }
 
+Eigen::Quaterniond HandOrientationShowingRing(const HandShape& shape, const HandPose& pose,
+                                              const Vec3d& toward_viewer_world,
+                                              const Vec3d& fingers_hint_world) {
+  // Orthonormal bases (normal, fingers across it, third) in the hand and in the world.
+  auto basis = [](const Vec3d& n_in, const Vec3d& y_in) {
+    const Vec3d n = n_in.normalized();
+    Vec3d y = y_in - y_in.dot(n) * n;
+    if (y.norm() < 1e-9) y = n.unitOrthogonal();
+    y.normalize();
+    Mat3 b;
+    b.col(0) = n;
+    b.col(1) = y;
+    b.col(2) = n.cross(y);
+    return b;
+  };
+  const Mat3 local = basis(RingNormalLocal(shape, pose), Vec3d::UnitY());
+  const Mat3 world = basis(toward_viewer_world, fingers_hint_world);
+  return Eigen::Quaterniond(world * local.transpose()).normalized();
+}
+
 Isometry3d WristPoseForRingAt(const HandShape& shape, const HandPose& pose,
                               const Vec3d& ring_centre_world,
                               const Eigen::Quaterniond& hand_orientation_world) {

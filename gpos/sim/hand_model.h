@@ -164,6 +164,14 @@ double TipGap(const HandShape& shape, const HandPose& pose);
 // through the "O" of an OK; one looking across it sees the ring edge-on.
 Vec3d RingNormalLocal(const HandShape& shape, const HandPose& pose);
 
+// A hand orientation (world_from_hand rotation, for WristPoseForRingAt) whose ring normal points
+// along `toward_viewer_world` (e.g. from the ring up to a ceiling camera: the "O" is seen through)
+// with the fingers (+y) as close as possible to `fingers_hint_world`. Tilt the result about the
+// fingers for foreshortened views; pass a direction across the normal to see the ring edge-on.
+Eigen::Quaterniond HandOrientationShowingRing(const HandShape& shape, const HandPose& pose,
+                                              const Vec3d& toward_viewer_world,
+                                              const Vec3d& fingers_hint_world);
+
 // The world_from_wrist (arm frame, as BuildHand takes it) that puts RingCentre(keypoints) exactly
 // at ring_centre_world with the HAND frame oriented as hand_orientation_world (world_from_hand
 // rotation; pose.wrist is accounted for).

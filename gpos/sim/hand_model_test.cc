@@ -280,6 +280,28 @@ TEST(GesturePoseTest, OkRingIsOpenAlongItsNormal) {
   }
 }
 
+// A hand turned to show its ring to a ceiling camera: seen through from above.
+TEST(GesturePoseTest, HandOrientationShowingRingFacesTheViewer) {
+  for (int seed = 0; seed < 30; ++seed) {
+    Rng rng(4700 + seed);
+    const HandShape s = HandShape::Random(rng);
+    const HandPose p = MakeGesturePose(Gesture::kOk, s, rng);
+    const Vec3d ring(rng.Uniform(-0.3, 0.3), 1.1, rng.Uniform(-0.5, 0.5));
+    const Vec3d camera(0.0, 2.8, 0.0);
+    const Vec3d hint(std::sin(seed), 0, std::cos(seed));
+    const Eigen::Quaterniond q = HandOrientationShowingRing(s, p, camera - ring, hint);
+    const HandBuild b = BuildHand(s, p, WristPoseForRingAt(s, p, ring, q), Mats(), 1);
+    EXPECT_GT(b.ring_normal_world.dot((camera - ring).normalized()), 1 - 1e-9);
+    const Vec3d fingers = b.keypoints_world[kMiddleMcp] - b.keypoints_world[kWrist];
+    EXPECT_GT(fingers.normalized().dot(hint), 0.3);
+    // The camera ray through the ring centre reaches it without touching the hand.
+    const Vec3d c = RingCentre(b.keypoints_world);
+    for (double t = 0; t <= 1.0; t += 0.002) {
+      ASSERT_GT(BlobDistance(b.blob, c + t * (camera - c)), 0.0) << "seed " << seed;
+    }
+  }
+}
+
 TEST(GesturePoseTest, JitterZeroIsCanonicalAndJitterVaries) {
   HandShape s;
   Rng r1(5), r2(5), r3(6);
