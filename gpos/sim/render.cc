@@ -1,19 +1,23 @@
 // gpos/sim/render.cc: tile-binned ray caster for the digital twin (see render.h for the contract).
 //
 // Pipeline per frame:
-//   1. Prepare: every Primitive and SdfBlob becomes an Object with its local frame, a bounding
-//      sphere and (for box-like shapes) an oriented box; blob parts get k-inflated bounding
-//      spheres (k = smooth_m: a part cannot change the blended surface outside that sphere).
-//   2. Per object: the distance from the camera centre (a lower bound on any primary hit t, used
-//      for front-to-back early exit) and its bounds in normalised image coordinates (x/z, y/z):
-//      exact tangent planes of the bounding sphere, intersected with the box corners' hull.
-//   3. Per 16x16 tile: the tile's rays (undistorted by Newton's method, seeded per pixel from its
-//      left neighbour), their bounds in normalised coordinates, the objects (and blob parts) whose
-//      bounds overlap them, nearest first. Primary rays test only those.
-//   4. Per tile and light: the tile's surface points lie in a sphere (m, rho); every shadow ray
+//   1. Prepare: every Primitive and SdfBlob becomes an Object in the CAMERA frame (so every primary
+//      ray starts at the origin), with its local frame, a bounding sphere and, for box-like shapes,
+//      an oriented box. Blob parts get k-inflated bounding spheres (k = smooth_m: a part cannot
+//      change the blended surface outside that sphere).
+//   2. Ray origins shared by many rays — the camera centre and every light (shadow rays are cast
+//      from the light towards the surface point) — get per-object constants (the origin in the
+//      object's local frame, |o - c|^2 - r^2, ...), so a ray test costs a few dot products.
+//   3. Per object: a lower bound of its distance from the camera (front-to-back early exit) and
+//      its bounds in normalised image coordinates (x/z, y/z): exact tangent planes of the bounding
+//      sphere, intersected with the hull of the box corners.
+//   4. Per 16x16 tile: the tile's rays (undistorted by Newton's method, seeded by extrapolating
+//      the two previous pixels), their bounds, the objects (and blob parts) whose bounds overlap
+//      them, nearest first. Primary rays test only those.
+//   5. Per tile and light: the tile's surface points lie in a sphere (m, rho); every shadow ray
 //      lies in the capsule from m to the light of radius rho, so only objects touching that
 //      capsule are shadow candidates. A convex object never shadows its own lit side.
-//   5. Shade and write the buffers. Tile rows are dealt to threads round-robin; every value
+//   6. Shade and write the buffers. Tile rows are dealt to threads round-robin; every value
 //      depends only on its pixel, so any thread count gives the same bytes.
 #include "gpos/sim/render.h"
 
@@ -21,7 +25,9 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -30,55 +36,102 @@ namespace gpos::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kTMin = 1e-9;          // smallest accepted ray parameter, metres
-constexpr int kTilePx = 16;             // tile side, pixels
-constexpr double kBlobHitEps = 2e-5;    // sphere-tracing hit threshold, metres
-constexpr int kBlobMaxSteps = 128;      // sphere-tracing step limit per ray
-constexpr double kShadowBias = 2e-4;    // shadow-ray origin offset along the normal, metres
-constexpr double kRectMargin = 1e-7;    // slack on normalised-coordinate rectangle tests
+constexpr double kTMin = 1e-9;        // smallest accepted ray parameter, metres
+constexpr int kTilePx = 16;           // tile side, pixels
+constexpr int kTilePixels = kTilePx * kTilePx;
+constexpr double kBlobHitEps = 2e-5;  // sphere-tracing hit threshold, metres
+constexpr int kBlobMaxSteps = 128;    // sphere-tracing step limit per ray
+constexpr double kShadowBias = 2e-4;  // shadow-ray end point offset along the normal, metres
+constexpr double kRectMargin = 1e-7;  // slack on normalised-coordinate rectangle tests
+constexpr double kSpecularCutoff = 1e-4;  // highlights below this fraction are skipped
+constexpr double kNearZ = 1e-4;       // near plane for screen bounds of boxes, metres
 
 // ---------------------------------------------------------------------------------------------
-// Geometry helpers.
+// Small POD vector maths for the hot loops.
 
-// local = rot_t * (world - origin)
+struct V3 {
+  double x = 0, y = 0, z = 0;
+};
+inline V3 operator+(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline V3 operator-(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline V3 operator-(const V3& a) { return {-a.x, -a.y, -a.z}; }
+inline V3 operator*(const V3& a, double s) { return {a.x * s, a.y * s, a.z * s}; }
+inline V3 operator*(double s, const V3& a) { return {a.x * s, a.y * s, a.z * s}; }
+inline double Dot(const V3& a, const V3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline double Norm2(const V3& a) { return Dot(a, a); }
+inline double Norm(const V3& a) { return std::sqrt(Dot(a, a)); }
+inline V3 Mul(const V3& a, const V3& b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
+inline V3 Normalized(const V3& a) {
+  const double n = Norm(a);
+  return n > 0 ? a * (1.0 / n) : V3{0, 0, 1};
+}
+inline V3 Min(const V3& a, const V3& b) {
+  return {std::min(a.x, b.x), std::min(a.y, b.y), std::min(a.z, b.z)};
+}
+inline V3 Max(const V3& a, const V3& b) {
+  return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
+}
+inline double Get(const V3& a, int i) { return i == 0 ? a.x : (i == 1 ? a.y : a.z); }
+inline V3 ToV3(const Vec3d& v) { return {v.x(), v.y(), v.z()}; }
+inline Vec3d ToEigen(const V3& v) { return Vec3d(v.x, v.y, v.z); }
+
+// Row-major 3x3.
+struct M3 {
+  double m[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  V3 operator*(const V3& v) const {
+    return {m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
+            m[6] * v.x + m[7] * v.y + m[8] * v.z};
+  }
+  V3 TransposeTimes(const V3& v) const {
+    return {m[0] * v.x + m[3] * v.y + m[6] * v.z, m[1] * v.x + m[4] * v.y + m[7] * v.z,
+            m[2] * v.x + m[5] * v.y + m[8] * v.z};
+  }
+};
+inline M3 ToM3(const Eigen::Matrix3d& r) {
+  M3 o;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) o.m[3 * i + j] = r(i, j);
+  return o;
+}
+
+// local = rot_t * (p - origin), in whatever frame the object lives in.
 struct Frame {
-  Eigen::Matrix3d rot_t = Eigen::Matrix3d::Identity();
-  Vec3d origin = Vec3d::Zero();
-  Vec3d PointToLocal(const Vec3d& p) const { return rot_t * (p - origin); }
-  Vec3d DirToLocal(const Vec3d& v) const { return rot_t * v; }
-  Vec3d DirToWorld(const Vec3d& v) const { return rot_t.transpose() * v; }
+  M3 rot_t;
+  V3 origin;
+  V3 PointToLocal(const V3& p) const { return rot_t * (p - origin); }
+  V3 DirToLocal(const V3& v) const { return rot_t * v; }
+  V3 DirToFrame(const V3& v) const { return rot_t.TransposeTimes(v); }
 };
 
-Frame FrameFromPose(const Isometry3d& world_from_local) {
-  Frame f;
-  f.rot_t = world_from_local.linear().transpose();
-  f.origin = world_from_local.translation();
-  return f;
+// A world-space local frame (world_from_local) re-expressed for objects stored in frame F,
+// given F_from_world: local = R^T (p_world - t) = R^T (W^T (p_F - w)) with p_world = W^T(p_F - w).
+Frame MakeFrame(const Isometry3d& f_from_world, const Isometry3d& world_from_local) {
+  const Isometry3d f_from_local = f_from_world * world_from_local;
+  Frame fr;
+  fr.rot_t = ToM3(f_from_local.linear().transpose());
+  fr.origin = ToV3(f_from_local.translation());
+  return fr;
 }
 
-// Origin at a, local x along a -> b (identity rotation when a == b).
-Frame FrameFromSegment(const Vec3d& a, const Vec3d& b) {
-  Frame f;
-  f.origin = a;
+// World frame with origin a and local x along a -> b (identity rotation when a == b).
+Isometry3d SegmentPose(const Vec3d& a, const Vec3d& b) {
+  Isometry3d pose = Isometry3d::Identity();
+  pose.translation() = a;
   Vec3d x = b - a;
   const double len = x.norm();
-  if (len < 1e-12) return f;
+  if (len < 1e-12) return pose;
   x /= len;
-  Vec3d helper = std::abs(x.x()) < 0.9 ? Vec3d::UnitX() : Vec3d::UnitY();
-  Vec3d y = helper.cross(x).normalized();
-  Vec3d z = x.cross(y);
-  f.rot_t.row(0) = x.transpose();
-  f.rot_t.row(1) = y.transpose();
-  f.rot_t.row(2) = z.transpose();
-  return f;
+  const Vec3d helper = std::abs(x.x()) < 0.9 ? Vec3d::UnitX() : Vec3d::UnitY();
+  const Vec3d y = helper.cross(x).normalized();
+  pose.linear().col(0) = x;
+  pose.linear().col(1) = y;
+  pose.linear().col(2) = x.cross(y);
+  return pose;
 }
 
-// Ray vs sphere, both roots (t0 <= t1). False when missed.
-inline bool SphereRoots(const Vec3d& o, const Vec3d& d, const Vec3d& c, double r, double* t0,
-                        double* t1) {
-  const Vec3d oc = o - c;
-  const double b = oc.dot(d);
-  const double cc = oc.squaredNorm() - r * r;
+// Ray vs sphere given oc = origin - centre and cc = |oc|^2 - r^2; unit d. Both roots.
+inline bool SphereRootsK(const V3& oc, double cc, const V3& d, double* t0, double* t1) {
+  const double b = Dot(oc, d);
   const double disc = b * b - cc;
   if (disc < 0) return false;
   const double s = std::sqrt(disc);
@@ -87,179 +140,154 @@ inline bool SphereRoots(const Vec3d& o, const Vec3d& d, const Vec3d& c, double r
   return true;
 }
 
-// Quick rejection: can the ray (unit d) meet the sphere at some t in (tmin, tmax)?
-inline bool SphereMayHit(const Vec3d& o, const Vec3d& d, const Vec3d& c, double r, double tmax) {
-  const Vec3d oc = c - o;
-  const double b = oc.dot(d);  // t of the closest approach
-  const double cc = oc.squaredNorm() - r * r;
-  if (cc > 0 && b < 0) return false;  // outside and moving away
+// Quick rejection: can the ray meet the sphere (oc, cc) at some t < tmax?
+inline bool SphereMayHitK(const V3& oc, double cc, const V3& d, double tmax) {
+  const double b = Dot(oc, d);       // -(t of the closest approach)
+  if (cc > 0 && b > 0) return false;  // outside and moving away
   const double disc = b * b - cc;
   if (disc < 0) return false;
-  // entry = b - sqrt(disc) > tmax  <=>  b - tmax > sqrt(disc)
-  const double e = b - tmax;
-  if (e > 0 && e * e > disc) return false;
-  return true;
+  const double e = -b - tmax;  // entry = -b - sqrt(disc) > tmax  <=>  e > sqrt(disc)
+  return !(e > 0 && e * e > disc);
 }
 
-// Ray vs axis-aligned box [-h, h] in local coordinates. Returns the interval and the outward
-// normals at entry and exit.
-inline bool SlabInterval(const Vec3d& o, const Vec3d& d, const Vec3d& h, double* t0, double* t1,
-                         Vec3d* n0, Vec3d* n1) {
+// Ray vs the box [-h, h] (local coordinates). Interval and entry/exit axes with outward signs.
+inline bool SlabInterval(const V3& o, const V3& d, const V3& h, double* t0, double* t1, int* ax0,
+                         double* s0, int* ax1, double* s1) {
   double lo = -kInf, hi = kInf;
-  int ax0 = -1, ax1 = -1;
-  double s0 = 0, s1 = 0;
+  const double oo[3] = {o.x, o.y, o.z}, dd[3] = {d.x, d.y, d.z}, hh[3] = {h.x, h.y, h.z};
+  *ax0 = *ax1 = -1;
   for (int i = 0; i < 3; ++i) {
-    if (std::abs(d[i]) < 1e-300) {
-      if (std::abs(o[i]) > h[i]) return false;
+    if (std::abs(dd[i]) < 1e-300) {
+      if (std::abs(oo[i]) > hh[i]) return false;
       continue;
     }
-    const double inv = 1.0 / d[i];
-    double ta = (-h[i] - o[i]) * inv;
-    double tb = (h[i] - o[i]) * inv;
+    const double inv = 1.0 / dd[i];
+    double ta = (-hh[i] - oo[i]) * inv;
+    double tb = (hh[i] - oo[i]) * inv;
     if (ta > tb) std::swap(ta, tb);
     if (ta > lo) {
       lo = ta;
-      ax0 = i;
-      s0 = d[i] > 0 ? -1.0 : 1.0;
+      *ax0 = i;
+      *s0 = dd[i] > 0 ? -1.0 : 1.0;
     }
     if (tb < hi) {
       hi = tb;
-      ax1 = i;
-      s1 = d[i] > 0 ? 1.0 : -1.0;
+      *ax1 = i;
+      *s1 = dd[i] > 0 ? 1.0 : -1.0;
     }
     if (lo > hi) return false;
   }
   *t0 = lo;
   *t1 = hi;
-  if (n0) *n0 = ax0 >= 0 ? Vec3d(Vec3d::Unit(ax0) * s0) : Vec3d::UnitZ();
-  if (n1) *n1 = ax1 >= 0 ? Vec3d(Vec3d::Unit(ax1) * s1) : Vec3d::UnitZ();
   return true;
 }
 
-// Ray vs the infinite cylinder x^2 + y^2 <= r^2 (local z axis). `all` is set when the ray runs
-// parallel to the axis inside it.
-inline bool CylinderInterval(const Vec3d& o, const Vec3d& d, double r, double* t0, double* t1) {
-  const double a = d.x() * d.x() + d.y() * d.y();
-  const double c = o.x() * o.x() + o.y() * o.y() - r * r;
+inline V3 AxisNormal(int axis, double sign) {
+  if (axis == 0) return V3{sign, 0, 0};
+  if (axis == 1) return V3{0, sign, 0};
+  if (axis == 2) return V3{0, 0, sign};
+  return V3{0, 0, 1};
+}
+
+// Ray vs the infinite cylinder x^2 + y^2 <= r^2 around local z.
+inline bool CylinderInterval(const V3& o, const V3& d, double r, double* t0, double* t1) {
+  const double a = d.x * d.x + d.y * d.y;
+  const double c = o.x * o.x + o.y * o.y - r * r;
   if (a < 1e-300) {
     if (c > 0) return false;
     *t0 = -kInf;
     *t1 = kInf;
     return true;
   }
-  const double b = o.x() * d.x() + o.y() * d.y();
+  const double b = o.x * d.x + o.y * d.y;
   const double disc = b * b - a * c;
   if (disc < 0) return false;
   const double s = std::sqrt(disc);
-  *t0 = (-b - s) / a;
-  *t1 = (-b + s) / a;
+  const double inv = 1.0 / a;
+  *t0 = (-b - s) * inv;
+  *t1 = (-b + s) * inv;
   return true;
 }
 
-inline double SegmentDistance(const Vec3d& p, const Vec3d& a, const Vec3d& b) {
-  const Vec3d ba = b - a;
-  const double baba = ba.squaredNorm();
-  const double h = baba > 0 ? std::clamp((p - a).dot(ba) / baba, 0.0, 1.0) : 0.0;
-  return (p - a - ba * h).norm();
+inline double SegmentDistance(const V3& p, const V3& a, const V3& b) {
+  const V3 ba = b - a;
+  const double baba = Norm2(ba);
+  const double h = baba > 0 ? std::clamp(Dot(p - a, ba) / baba, 0.0, 1.0) : 0.0;
+  return Norm(p - a - ba * h);
 }
 
-// Entry of a unit ray into a capsule (Inigo Quilez's capsule intersection), outward normal.
-bool CapsuleEntry(const Vec3d& o, const Vec3d& d, const Vec3d& pa, const Vec3d& pb, double r,
-                  double* t, Vec3d* n) {
-  const Vec3d ba = pb - pa;
-  const Vec3d oa = o - pa;
-  const double baba = ba.squaredNorm();
-  if (baba > 1e-24) {
-    const double bard = ba.dot(d);
-    const double baoa = ba.dot(oa);
-    const double a = baba - bard * bard;
-    if (a > 1e-12 * baba) {
-      const double rdoa = d.dot(oa);
-      const double oaoa = oa.squaredNorm();
-      const double b = baba * rdoa - baoa * bard;
-      const double c = baba * oaoa - baoa * baoa - r * r * baba;
-      const double h = b * b - a * c;
-      if (h < 0) return false;  // misses the infinite cylinder, hence the caps too
-      const double tt = (-b - std::sqrt(h)) / a;
-      const double y = baoa + tt * bard;
-      if (y > 0 && y < baba) {
-        *t = tt;
-        if (n) *n = (oa + tt * d - ba * (y / baba)) / r;
-        return true;
-      }
+// x^n for x in (0, 1]: repeated squaring for whole exponents, exp/log otherwise.
+inline double PowUnit(double x, double n) {
+  const int k = static_cast<int>(n);
+  if (k == n && k >= 0 && k <= 4096) {
+    double r = 1.0, b = x;
+    for (int e = k; e > 0; e >>= 1) {
+      if (e & 1) r *= b;
+      b *= b;
     }
+    return r;
   }
-  // A cap: the nearer entry of the two end spheres.
-  double best = kInf;
-  Vec3d best_c = pa;
-  double t0, t1;
-  if (SphereRoots(o, d, pa, r, &t0, &t1)) best = t0;
-  if (baba > 1e-24 && SphereRoots(o, d, pb, r, &t0, &t1) && t0 < best) {
-    best = t0;
-    best_c = pb;
-  }
-  if (best == kInf) return false;
-  *t = best;
-  if (n) *n = (o + best * d - best_c) / r;
-  return true;
+  return std::exp(n * std::log(x));
 }
 
 // ---------------------------------------------------------------------------------------------
-// Prepared scene.
+// Prepared scene (all geometry in one frame F: the camera frame for Render, world for CastRay).
 
 struct PartGeom {
   bool ellipsoid = false;
-  Vec3d a = Vec3d::Zero(), ba = Vec3d::Zero();  // capsule
+  V3 a, ba;  // capsule
   double inv_baba = 0, r = 0;
-  Frame frame;                                   // texture frame; ellipsoid pose
-  Vec3d inv_radii = Vec3d::Ones(), inv_radii2 = Vec3d::Ones();
+  Frame frame;  // ellipsoid pose; texture frame
+  V3 inv_radii{1, 1, 1}, inv_radii2{1, 1, 1};
   double min_radius = 0;
-  Vec3d bc = Vec3d::Zero();  // bounding sphere, inflated by the blob's k
+  V3 bc;  // bounding sphere, inflated by the blob's k
   double br = 0;
   int material = 0;
 
-  double Distance(const Vec3d& p) const {
+  double Distance(const V3& p) const {
     if (!ellipsoid) {
-      const Vec3d pa = p - a;
-      const double h = std::clamp(pa.dot(ba) * inv_baba, 0.0, 1.0);
-      return (pa - ba * h).norm() - r;
+      const V3 pa = p - a;
+      const double h = std::clamp(Dot(pa, ba) * inv_baba, 0.0, 1.0);
+      return Norm(pa - ba * h) - r;
     }
     // Inigo Quilez's ellipsoid bound: k0 (k0 - 1) / k1.
-    const Vec3d q = frame.PointToLocal(p);
-    const double k0 = q.cwiseProduct(inv_radii).norm();
-    const double k1 = q.cwiseProduct(inv_radii2).norm();
+    const V3 q = frame.PointToLocal(p);
+    const double k0 = Norm(Mul(q, inv_radii));
+    const double k1 = Norm(Mul(q, inv_radii2));
     if (k1 < 1e-300) return -min_radius;
     return k0 * (k0 - 1.0) / k1;
   }
   // Distance and its unit gradient.
-  double DistanceGrad(const Vec3d& p, Vec3d* g) const {
+  double DistanceGrad(const V3& p, V3* g) const {
     if (!ellipsoid) {
-      const Vec3d pa = p - a;
-      const double h = std::clamp(pa.dot(ba) * inv_baba, 0.0, 1.0);
-      const Vec3d v = pa - ba * h;
-      const double len = v.norm();
-      *g = len > 1e-300 ? Vec3d(v / len) : Vec3d::UnitY();
+      const V3 pa = p - a;
+      const double h = std::clamp(Dot(pa, ba) * inv_baba, 0.0, 1.0);
+      const V3 v = pa - ba * h;
+      const double len = Norm(v);
+      *g = len > 1e-300 ? v * (1.0 / len) : V3{0, 1, 0};
       return len - r;
     }
-    const Vec3d q = frame.PointToLocal(p);
-    const double k0 = q.cwiseProduct(inv_radii).norm();
-    const Vec3d q2 = q.cwiseProduct(inv_radii2);
-    const double k1 = q2.norm();
+    const V3 q = frame.PointToLocal(p);
+    const double k0 = Norm(Mul(q, inv_radii));
+    const V3 q2 = Mul(q, inv_radii2);
+    const double k1 = Norm(q2);
     if (k1 < 1e-300) {
-      *g = Vec3d::UnitY();
+      *g = V3{0, 1, 0};
       return -min_radius;
     }
-    *g = frame.DirToWorld(q2 / k1);
+    *g = frame.DirToFrame(q2 * (1.0 / k1));
     return k0 * (k0 - 1.0) / k1;
   }
 };
 
 struct BlobGeom {
   std::vector<PartGeom> parts;
-  double k = 0;  // smooth-min radius, metres
+  double k = 0;         // smooth-min radius, metres
+  int part_offset = 0;  // index of parts[0] among all blob parts of the scene
 };
 
 // Polynomial smooth minimum (iq): blends where |a - b| < k, lowers by at most k / 4.
+// Its gradient is h * grad(a) + (1 - h) * grad(b).
 inline double SmoothMin(double a, double b, double k, double* h_out) {
   if (k <= 0) {
     *h_out = a <= b ? 1.0 : 0.0;
@@ -271,20 +299,19 @@ inline double SmoothMin(double a, double b, double k, double* h_out) {
 }
 
 // Field of the listed parts, in list order.
-inline double BlobField(const BlobGeom& g, const int* ids, int n, const Vec3d& p) {
+inline double BlobField(const BlobGeom& g, const int* ids, int n, const V3& p) {
   double d = g.parts[ids[0]].Distance(p);
   double h;
   for (int i = 1; i < n; ++i) d = SmoothMin(d, g.parts[ids[i]].Distance(p), g.k, &h);
   return d;
 }
 
-// Field, unit gradient (the smooth-min gradient is the h-weighted mix of the parts') and the
-// nearest part.
-inline double BlobFieldGrad(const BlobGeom& g, const int* ids, int n, const Vec3d& p, Vec3d* grad,
+// Field, unit gradient and the nearest part.
+inline double BlobFieldGrad(const BlobGeom& g, const int* ids, int n, const V3& p, V3* grad,
                             int* nearest) {
-  Vec3d gp;
+  V3 gp;
   double d = g.parts[ids[0]].DistanceGrad(p, &gp);
-  Vec3d gd = gp;
+  V3 gd = gp;
   double dmin = d;
   *nearest = ids[0];
   for (int i = 1; i < n; ++i) {
@@ -297,32 +324,49 @@ inline double BlobFieldGrad(const BlobGeom& g, const int* ids, int n, const Vec3
     d = SmoothMin(d, di, g.k, &h);
     gd = h * gd + (1.0 - h) * gp;
   }
-  const double len = gd.norm();
-  *grad = len > 1e-300 ? Vec3d(gd / len) : Vec3d::UnitY();
+  const double len = Norm(gd);
+  *grad = len > 1e-300 ? gd * (1.0 / len) : V3{0, 1, 0};
   return d;
 }
 
 struct Object {
   bool is_blob = false;
   PrimitiveType type = PrimitiveType::kBox;
-  Frame frame;                      // local frame (also the texture frame)
-  Vec3d half = Vec3d::Zero();       // box/gantry half extents, ellipsoid radii, cylinder (r, r, h)
-  Vec3d inv_radii = Vec3d::Ones();  // ellipsoid
-  Vec3d a = Vec3d::Zero(), b = Vec3d::Zero();  // capsule ends; sphere centre in a
-  double r = 0;                     // capsule / sphere radius
-  double hole_r = 0;                // gantry bore
-  bool has_obb = false;             // frame + half bound the object
-  int blob = -1;                    // index into Prepared::blobs
-  Vec3d bc = Vec3d::Zero();         // bounding sphere
+  Frame frame;                 // local frame (also the texture frame)
+  V3 half;                     // box/gantry half extents, ellipsoid radii, cylinder (r, r, h)
+  V3 inv_radii{1, 1, 1};       // ellipsoid
+  V3 a, b;                     // capsule ends; sphere centre in a
+  double r = 0;                // capsule / sphere radius
+  double hole_r = 0;           // gantry bore
+  bool has_obb = false;        // frame + half bound the object
+  int blob = -1;               // index into Prepared::blobs
+  V3 bc;                       // bounding sphere
   double br = 0;
   bool convex = true;
   int material = 0, inner_material = 0, instance = 0;
+};
+
+// Constants of one object for rays from one fixed origin O.
+struct OriginConst {
+  V3 oc;            // O - bc (bounding sphere; the sphere itself for kSphere)
+  double cc = 0;    // |oc|^2 - br^2
+  V3 ol;            // O in local coordinates (ellipsoid: divided by the radii)
+  double olc = 0;   // ellipsoid: |ol|^2 - 1
+  V3 oa, ob;        // capsule: O - a, O - b
+  double baoa = 0, cq = 0, cca = 0, ccb = 0;
+  bool inside = false;  // O inside a capsule (the exit is then the first surface)
+};
+
+struct PartConst {
+  V3 oc;
+  double cc = 0;
 };
 
 struct Prepared {
   std::vector<Object> objects;
   std::vector<BlobGeom> blobs;
   std::vector<Material> materials;  // the scene's, then one default
+  int total_parts = 0;
 
   int ResolveMaterial(int m) const {
     const int n = static_cast<int>(materials.size()) - 1;
@@ -330,7 +374,7 @@ struct Prepared {
   }
 };
 
-BlobGeom PrepareBlob(const SdfBlob& blob, const Prepared* prep) {
+BlobGeom PrepareBlob(const SdfBlob& blob, const Isometry3d& f_from_world, const Prepared* prep) {
   BlobGeom g;
   g.k = std::max(0.0, blob.smooth_m);
   g.parts.reserve(blob.parts.size());
@@ -340,21 +384,21 @@ BlobGeom PrepareBlob(const SdfBlob& blob, const Prepared* prep) {
     const int mat = bp.material >= 0 ? bp.material : blob.material;
     p.material = prep ? prep->ResolveMaterial(mat) : mat;
     if (bp.ellipsoid) {
-      p.frame = FrameFromPose(bp.pose);
+      p.frame = MakeFrame(f_from_world, bp.pose);
       const Vec3d radii = bp.radii.cwiseMax(1e-9);
-      p.inv_radii = radii.cwiseInverse();
-      p.inv_radii2 = p.inv_radii.cwiseProduct(p.inv_radii);
+      p.inv_radii = ToV3(radii.cwiseInverse());
+      p.inv_radii2 = Mul(p.inv_radii, p.inv_radii);
       p.min_radius = radii.minCoeff();
-      p.bc = bp.pose.translation();
+      p.bc = ToV3(f_from_world * bp.pose.translation());
       p.br = radii.maxCoeff() + g.k;
     } else {
-      p.a = bp.a;
-      p.ba = bp.b - bp.a;
-      const double baba = p.ba.squaredNorm();
+      p.a = ToV3(f_from_world * bp.a);
+      p.ba = ToV3(f_from_world.linear() * (bp.b - bp.a));
+      const double baba = Norm2(p.ba);
       p.inv_baba = baba > 1e-24 ? 1.0 / baba : 0.0;
       p.r = bp.radius;
-      p.frame = FrameFromSegment(bp.a, bp.b);
-      p.bc = 0.5 * (bp.a + bp.b);
+      p.frame = MakeFrame(f_from_world, SegmentPose(bp.a, bp.b));
+      p.bc = p.a + 0.5 * p.ba;
       p.br = 0.5 * std::sqrt(baba) + bp.radius + g.k;
     }
     g.parts.push_back(p);
@@ -362,7 +406,7 @@ BlobGeom PrepareBlob(const SdfBlob& blob, const Prepared* prep) {
   return g;
 }
 
-Prepared PrepareScene(const Scene& scene) {
+Prepared PrepareScene(const Scene& scene, const Isometry3d& f_from_world) {
   Prepared prep;
   prep.materials = scene.materials;
   Material fallback;
@@ -375,49 +419,47 @@ Prepared PrepareScene(const Scene& scene) {
     o.material = prep.ResolveMaterial(p.material);
     o.inner_material = prep.ResolveMaterial(p.inner_material);
     o.instance = p.instance;
-    o.frame = FrameFromPose(p.pose);
-    const Vec3d c = p.pose.translation();
+    o.frame = MakeFrame(f_from_world, p.pose);
+    const V3 c = ToV3(f_from_world * p.pose.translation());
+    o.bc = c;
     switch (p.type) {
       case PrimitiveType::kSphere:
         o.a = c;
         o.r = std::max(0.0, p.size.x());
-        o.bc = c;
         o.br = o.r;
         break;
-      case PrimitiveType::kEllipsoid:
-        o.half = p.size.cwiseMax(1e-9);
-        o.inv_radii = o.half.cwiseInverse();
+      case PrimitiveType::kEllipsoid: {
+        const Vec3d radii = p.size.cwiseMax(1e-9);
+        o.half = ToV3(radii);
+        o.inv_radii = ToV3(radii.cwiseInverse());
         o.has_obb = true;
-        o.bc = c;
-        o.br = o.half.maxCoeff();
+        o.br = radii.maxCoeff();
         break;
+      }
       case PrimitiveType::kCapsule:
-        o.a = p.a;
-        o.b = p.b;
+        o.a = ToV3(f_from_world * p.a);
+        o.b = ToV3(f_from_world * p.b);
         o.r = std::max(0.0, p.radius);
-        o.frame = FrameFromSegment(p.a, p.b);
-        o.bc = 0.5 * (p.a + p.b);
-        o.br = 0.5 * (p.b - p.a).norm() + o.r;
+        o.frame = MakeFrame(f_from_world, SegmentPose(p.a, p.b));
+        o.bc = 0.5 * (o.a + o.b);
+        o.br = 0.5 * Norm(o.b - o.a) + o.r;
         break;
       case PrimitiveType::kBox:
-        o.half = p.size.cwiseAbs();
+        o.half = ToV3(p.size.cwiseAbs());
         o.has_obb = true;
-        o.bc = c;
-        o.br = o.half.norm();
+        o.br = Norm(o.half);
         break;
       case PrimitiveType::kCylinder:
-        o.half = Vec3d(std::abs(p.size.x()), std::abs(p.size.x()), std::abs(p.size.z()));
+        o.half = V3{std::abs(p.size.x()), std::abs(p.size.x()), std::abs(p.size.z())};
         o.has_obb = true;
-        o.bc = c;
-        o.br = std::hypot(o.half.x(), o.half.z());
+        o.br = std::hypot(o.half.x, o.half.z);
         break;
       case PrimitiveType::kGantry:
-        o.half = p.size.cwiseAbs();
+        o.half = ToV3(p.size.cwiseAbs());
         o.hole_r = std::max(0.0, p.hole_radius);
         o.has_obb = true;
         o.convex = o.hole_r <= 0;
-        o.bc = c;
-        o.br = o.half.norm();
+        o.br = Norm(o.half);
         break;
     }
     prep.objects.push_back(o);
@@ -430,19 +472,54 @@ Prepared PrepareScene(const Scene& scene) {
     o.blob = static_cast<int>(prep.blobs.size());
     o.material = prep.ResolveMaterial(blob.material);
     o.instance = blob.instance;
-    prep.blobs.push_back(PrepareBlob(blob, &prep));
-    const BlobGeom& g = prep.blobs.back();
-    Vec3d lo = Vec3d::Constant(kInf), hi = Vec3d::Constant(-kInf);
+    prep.blobs.push_back(PrepareBlob(blob, f_from_world, &prep));
+    BlobGeom& g = prep.blobs.back();
+    g.part_offset = prep.total_parts;
+    prep.total_parts += static_cast<int>(g.parts.size());
+    V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
     for (const PartGeom& pg : g.parts) {
-      lo = lo.cwiseMin(pg.bc - Vec3d::Constant(pg.br));
-      hi = hi.cwiseMax(pg.bc + Vec3d::Constant(pg.br));
+      lo = Min(lo, pg.bc - V3{pg.br, pg.br, pg.br});
+      hi = Max(hi, pg.bc + V3{pg.br, pg.br, pg.br});
     }
     o.bc = 0.5 * (lo + hi);
     o.br = 0;
-    for (const PartGeom& pg : g.parts) o.br = std::max(o.br, (pg.bc - o.bc).norm() + pg.br);
+    for (const PartGeom& pg : g.parts) o.br = std::max(o.br, Norm(pg.bc - o.bc) + pg.br);
     prep.objects.push_back(o);
   }
   return prep;
+}
+
+OriginConst MakeOriginConst(const Object& ob, const V3& o) {
+  OriginConst k;
+  k.oc = o - ob.bc;
+  k.cc = Norm2(k.oc) - ob.br * ob.br;
+  if (ob.is_blob) return k;
+  switch (ob.type) {
+    case PrimitiveType::kSphere:
+      break;
+    case PrimitiveType::kEllipsoid:
+      k.ol = Mul(ob.frame.PointToLocal(o), ob.inv_radii);
+      k.olc = Norm2(k.ol) - 1.0;
+      break;
+    case PrimitiveType::kCapsule: {
+      const V3 ba = ob.b - ob.a;
+      k.oa = o - ob.a;
+      k.ob = o - ob.b;
+      const double baba = Norm2(ba);
+      k.baoa = Dot(ba, k.oa);
+      k.cq = baba * Norm2(k.oa) - k.baoa * k.baoa - ob.r * ob.r * baba;
+      k.cca = Norm2(k.oa) - ob.r * ob.r;
+      k.ccb = Norm2(k.ob) - ob.r * ob.r;
+      k.inside = SegmentDistance(o, ob.a, ob.b) < ob.r;
+      break;
+    }
+    case PrimitiveType::kBox:
+    case PrimitiveType::kCylinder:
+    case PrimitiveType::kGantry:
+      k.ol = ob.frame.PointToLocal(o);
+      break;
+  }
+  return k;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -451,28 +528,57 @@ Prepared PrepareScene(const Scene& scene) {
 struct Hit {
   double t = kInf;
   int object = -1;
-  Vec3d normal = Vec3d::UnitZ();  // world, outward
+  V3 normal{0, 0, 1};  // outward
   int material = 0;
   const Frame* frame = nullptr;  // texture frame
 };
 
-// Scratch space for blob marching (per thread).
-struct MarchScratch {
-  std::vector<int> active;
-};
+// Entry of a unit ray into a capsule (Inigo Quilez's capsule intersection), outward normal.
+bool CapsuleEntry(const Object& ob, const OriginConst& k, const V3& d, double* t, V3* n) {
+  const V3 ba = ob.b - ob.a;
+  const double baba = Norm2(ba);
+  if (baba > 1e-24) {
+    const double bard = Dot(ba, d);
+    const double a = baba - bard * bard;
+    if (a > 1e-12 * baba) {
+      const double b = baba * Dot(d, k.oa) - k.baoa * bard;
+      const double h = b * b - a * k.cq;
+      if (h < 0) return false;  // misses the infinite cylinder, hence the caps too
+      const double tt = (-b - std::sqrt(h)) / a;
+      const double y = k.baoa + tt * bard;
+      if (y > 0 && y < baba) {
+        *t = tt;
+        if (n) *n = (k.oa + tt * d - ba * (y / baba)) * (1.0 / ob.r);
+        return true;
+      }
+    }
+  }
+  // A cap: the nearer entry of the two end spheres (each lies inside the capsule).
+  double best = kInf, t0, t1;
+  bool at_b = false;
+  if (SphereRootsK(k.oa, k.cca, d, &t0, &t1)) best = t0;
+  if (baba > 1e-24 && SphereRootsK(k.ob, k.ccb, d, &t0, &t1) && t0 < best) {
+    best = t0;
+    at_b = true;
+  }
+  if (best == kInf) return false;
+  *t = best;
+  if (n) *n = ((at_b ? k.ob : k.oa) + best * d) * (1.0 / ob.r);
+  return true;
+}
 
-// Sphere-traces the blob over the parts listed in `ids` (all parts when ids == nullptr).
-bool MarchBlob(const BlobGeom& g, const int* ids, int n, const Vec3d& o, const Vec3d& d,
-               double tmin, double tmax, MarchScratch* scratch, Hit* hit) {
-  std::vector<int>& act = scratch->active;
+// Sphere-traces the blob over the listed parts (all when ids == nullptr). `pk` holds the part
+// constants for the ray origin `o` (indexed by the blob's local part index).
+bool MarchBlob(const BlobGeom& g, const PartConst* pk, const int* ids, int n, const V3& o,
+               const V3& d, double tmin, double tmax, std::vector<int>* scratch, Hit* hit) {
+  std::vector<int>& act = *scratch;
   act.clear();
   double t_enter = kInf, t_exit = -kInf;
   const int count = ids ? n : static_cast<int>(g.parts.size());
   for (int i = 0; i < count; ++i) {
     const int id = ids ? ids[i] : i;
-    const PartGeom& p = g.parts[id];
     double s0, s1;
-    if (!SphereRoots(o, d, p.bc, p.br, &s0, &s1)) continue;
+    if (!SphereRootsK(pk[id].oc, pk[id].cc, d, &s0, &s1)) continue;
     if (s1 < tmin || s0 > tmax) continue;
     act.push_back(id);
     t_enter = std::min(t_enter, s0);
@@ -485,11 +591,11 @@ bool MarchBlob(const BlobGeom& g, const int* ids, int n, const Vec3d& o, const V
   double t = std::max(t_enter, tmin);
   const double t_end = std::min(t_exit, tmax);
   for (int step = 0; step < kBlobMaxSteps && t <= t_end; ++step) {
-    const Vec3d p = o + t * d;
+    const V3 p = o + t * d;
     const double dist = BlobField(g, act.data(), na, p);
     if (dist < kBlobHitEps) {  // also when starting inside: a shadow ray from a crease is blocked
       if (hit) {
-        Vec3d grad;
+        V3 grad;
         int nearest = act[0];
         BlobFieldGrad(g, act.data(), na, p, &grad, &nearest);
         hit->t = t;
@@ -504,91 +610,101 @@ bool MarchBlob(const BlobGeom& g, const int* ids, int n, const Vec3d& o, const V
   return false;
 }
 
-// First surface of one object along the unit ray with t in (tmin, tmax). With hit == nullptr it
-// answers only "is there one" (shadow rays). `parts`/`nparts` restrict a blob's parts (nullptr =
-// all).
-bool IntersectObject(const Prepared& prep, const Object& ob, const Vec3d& o, const Vec3d& d,
-                     double tmin, double tmax, const int* parts, int nparts,
-                     MarchScratch* scratch, Hit* hit) {
-  if (ob.is_blob) {
-    return MarchBlob(prep.blobs[ob.blob], parts, nparts, o, d, tmin, tmax, scratch, hit);
-  }
+// First surface of one object along the unit ray o + t d with t in (tmin, tmax); `k` holds the
+// object's constants for origin o. kAnyHit answers only "is there one" (hit unused), kNearestT
+// sets only hit->t (blobs: everything), kFull sets t, normal, material and frame.
+// `parts`/`nparts` restrict a blob's parts (nullptr = all); `pk` are the blob's part constants.
+enum HitMode { kAnyHit, kNearestT, kFull };
+
+template <HitMode kMode>
+bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& k,
+                     const PartConst* pk, const V3& o, const V3& d, double tmin, double tmax,
+                     const int* parts, int nparts, std::vector<int>* scratch, Hit* hit) {
+  if (ob.is_blob)
+    return MarchBlob(prep.blobs[ob.blob], pk, parts, nparts, o, d, tmin, tmax, scratch,
+                     kMode == kAnyHit ? nullptr : hit);
   double t = kInf;
-  Vec3d n_world = Vec3d::UnitZ();
+  V3 n{0, 0, 1};
   int material = ob.material;
   switch (ob.type) {
     case PrimitiveType::kSphere: {
       double t0, t1;
-      if (!SphereRoots(o, d, ob.a, ob.r, &t0, &t1)) return false;
+      if (!SphereRootsK(k.oc, k.cc, d, &t0, &t1)) return false;
       t = t0 > tmin ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
-      if (!hit) return true;
-      n_world = ob.r > 0 ? Vec3d((o + t * d - ob.a) / ob.r) : Vec3d::UnitZ();
+      if constexpr (kMode == kAnyHit) return true;
+      if constexpr (kMode == kNearestT) {
+        hit->t = t;
+        return true;
+      }
+      n = ob.r > 0 ? (k.oc + t * d) * (1.0 / ob.r) : V3{0, 0, 1};
       break;
     }
     case PrimitiveType::kEllipsoid: {
-      const Vec3d ol = ob.frame.PointToLocal(o).cwiseProduct(ob.inv_radii);
-      const Vec3d dl = ob.frame.DirToLocal(d).cwiseProduct(ob.inv_radii);
-      const double a = dl.squaredNorm();
-      const double b = ol.dot(dl);
-      const double c = ol.squaredNorm() - 1.0;
-      const double disc = b * b - a * c;
+      const V3 dl = Mul(ob.frame.DirToLocal(d), ob.inv_radii);
+      const double a = Norm2(dl);
+      const double b = Dot(k.ol, dl);
+      const double disc = b * b - a * k.olc;
       if (disc < 0 || a <= 0) return false;
       const double s = std::sqrt(disc);
       const double t0 = (-b - s) / a, t1 = (-b + s) / a;
       t = t0 > tmin ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
-      if (!hit) return true;
-      const Vec3d pl = (ol + t * dl).cwiseProduct(ob.inv_radii);  // unit-sphere point / radii
-      n_world = ob.frame.DirToWorld(pl).normalized();
+      if constexpr (kMode == kAnyHit) return true;
+      if constexpr (kMode == kNearestT) {
+        hit->t = t;
+        return true;
+      }
+      n = Normalized(ob.frame.DirToFrame(Mul(k.ol + t * dl, ob.inv_radii)));
       break;
     }
     case PrimitiveType::kCapsule: {
-      Vec3d n;
-      double te;
-      if (!CapsuleEntry(o, d, ob.a, ob.b, ob.r, &te, &n)) return false;
-      if (te > tmin) {
-        t = te;
+      if (!k.inside) {
+        if (!CapsuleEntry(ob, k, d, &t, kMode == kFull ? &n : nullptr)) return false;
       } else {
-        // Entry behind: the origin is inside or the capsule is behind. The exit is the entry of
-        // the reversed ray started beyond the capsule.
-        if (SegmentDistance(o, ob.a, ob.b) >= ob.r) return false;
-        const double far = (o - ob.bc).norm() + ob.br + 1.0;
+        // Inside: the exit is the entry of the reversed ray started beyond the capsule.
+        const double far = Norm(k.oc) + ob.br + 1.0;
+        const OriginConst kr = MakeOriginConst(ob, o + far * d);
         double tr;
-        if (!CapsuleEntry(o + far * d, -d, ob.a, ob.b, ob.r, &tr, &n)) return false;
+        if (!CapsuleEntry(ob, kr, -d, &tr, kMode == kFull ? &n : nullptr)) return false;
         t = far - tr;
       }
       if (t <= tmin || t >= tmax) return false;
-      if (!hit) return true;
-      n_world = n;
+      if constexpr (kMode == kAnyHit) return true;
+      if constexpr (kMode == kNearestT) {
+        hit->t = t;
+        return true;
+      }
       break;
     }
     case PrimitiveType::kBox: {
-      const Vec3d ol = ob.frame.PointToLocal(o);
-      const Vec3d dl = ob.frame.DirToLocal(d);
-      double t0, t1;
-      Vec3d n0, n1;
-      if (!SlabInterval(ol, dl, ob.half, &t0, &t1, hit ? &n0 : nullptr, hit ? &n1 : nullptr))
-        return false;
+      const V3 dl = ob.frame.DirToLocal(d);
+      double t0, t1, s0 = 1, s1 = 1;
+      int a0, a1;
+      if (!SlabInterval(k.ol, dl, ob.half, &t0, &t1, &a0, &s0, &a1, &s1)) return false;
       const bool entry = t0 > tmin;
       t = entry ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
-      if (!hit) return true;
-      n_world = ob.frame.DirToWorld(entry ? n0 : n1);
+      if constexpr (kMode == kAnyHit) return true;
+      if constexpr (kMode == kNearestT) {
+        hit->t = t;
+        return true;
+      }
+      n = ob.frame.DirToFrame(entry ? AxisNormal(a0, s0) : AxisNormal(a1, s1));
       break;
     }
     case PrimitiveType::kCylinder: {
-      const Vec3d ol = ob.frame.PointToLocal(o);
-      const Vec3d dl = ob.frame.DirToLocal(d);
+      const V3 dl = ob.frame.DirToLocal(d);
       double c0, c1;
-      if (!CylinderInterval(ol, dl, ob.half.x(), &c0, &c1)) return false;
+      if (!CylinderInterval(k.ol, dl, ob.half.x, &c0, &c1)) return false;
       double z0 = -kInf, z1 = kInf;
-      const double h = ob.half.z();
-      if (std::abs(dl.z()) < 1e-300) {
-        if (std::abs(ol.z()) > h) return false;
+      const double h = ob.half.z;
+      if (std::abs(dl.z) < 1e-300) {
+        if (std::abs(k.ol.z) > h) return false;
       } else {
-        z0 = (-h - ol.z()) / dl.z();
-        z1 = (h - ol.z()) / dl.z();
+        const double inv = 1.0 / dl.z;
+        z0 = (-h - k.ol.z) * inv;
+        z1 = (h - k.ol.z) * inv;
         if (z0 > z1) std::swap(z0, z1);
       }
       const double t0 = std::max(c0, z0), t1 = std::min(c1, z1);
@@ -596,60 +712,65 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const Vec3d& o, con
       const bool entry = t0 > tmin;
       t = entry ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
-      if (!hit) return true;
+      if constexpr (kMode == kAnyHit) return true;
+      if constexpr (kMode == kNearestT) {
+        hit->t = t;
+        return true;
+      }
       const bool cap = entry ? (z0 >= c0) : (z1 <= c1);
-      const Vec3d pl = ol + t * dl;
-      Vec3d nl = cap ? Vec3d(0, 0, pl.z() >= 0 ? 1.0 : -1.0) : Vec3d(pl.x(), pl.y(), 0);
-      n_world = ob.frame.DirToWorld(nl.normalized());
+      const V3 pl = k.ol + t * dl;
+      n = ob.frame.DirToFrame(cap ? V3{0, 0, pl.z >= 0 ? 1.0 : -1.0}
+                                  : Normalized(V3{pl.x, pl.y, 0}));
       break;
     }
     case PrimitiveType::kGantry: {
       // Solid = box minus the bore (infinite cylinder along local z). The first boundary
       // crossing of the solid after tmin: box faces outside the bore, bore wall inside the box.
-      const Vec3d ol = ob.frame.PointToLocal(o);
-      const Vec3d dl = ob.frame.DirToLocal(d);
-      double b0, b1;
-      Vec3d n0, n1;
-      if (!SlabInterval(ol, dl, ob.half, &b0, &b1, &n0, &n1)) return false;
+      const V3 dl = ob.frame.DirToLocal(d);
+      double b0, b1, s0 = 1, s1 = 1;
+      int a0, a1;
+      if (!SlabInterval(k.ol, dl, ob.half, &b0, &b1, &a0, &s0, &a1, &s1)) return false;
       double c0 = kInf, c1 = -kInf;  // empty bore interval
-      if (ob.hole_r > 0 && !CylinderInterval(ol, dl, ob.hole_r, &c0, &c1)) {
+      if (ob.hole_r > 0 && !CylinderInterval(k.ol, dl, ob.hole_r, &c0, &c1)) {
         c0 = kInf;
         c1 = -kInf;
       }
-      const auto in_bore = [&](double tt) { return tt > c0 && tt < c1; };
-      const auto in_box = [&](double tt) { return tt >= b0 && tt <= b1; };
       double best = kInf;
-      int which = -1;  // 0 box entry, 1 box exit, 2 bore entry (leaving solid), 3 bore exit
+      int which = -1;  // 0 box entry, 1 box exit, 2 entering the bore, 3 leaving the bore
       const auto consider = [&](double tt, int w) {
         if (tt > tmin && tt < best) {
           best = tt;
           which = w;
         }
       };
-      if (!in_bore(b0)) consider(b0, 0);
-      if (!in_bore(b1)) consider(b1, 1);
+      if (!(b0 > c0 && b0 < c1)) consider(b0, 0);
+      if (!(b1 > c0 && b1 < c1)) consider(b1, 1);
       if (ob.hole_r > 0) {
-        if (in_box(c0)) consider(c0, 2);
-        if (in_box(c1)) consider(c1, 3);
+        if (c0 >= b0 && c0 <= b1) consider(c0, 2);
+        if (c1 >= b0 && c1 <= b1) consider(c1, 3);
       }
       if (which < 0 || best >= tmax) return false;
       t = best;
-      if (!hit) return true;
+      if constexpr (kMode == kAnyHit) return true;
+      if constexpr (kMode == kNearestT) {
+        hit->t = t;
+        return true;
+      }
       if (which <= 1) {
-        n_world = ob.frame.DirToWorld(which == 0 ? n0 : n1);
+        n = ob.frame.DirToFrame(which == 0 ? AxisNormal(a0, s0) : AxisNormal(a1, s1));
       } else {
-        const Vec3d pl = ol + t * dl;
-        const Vec3d radial(pl.x(), pl.y(), 0);
-        const double len = radial.norm();
+        const V3 pl = k.ol + t * dl;
+        const V3 radial{pl.x, pl.y, 0};
+        const double len = Norm(radial);
         // Outward from the solid = towards the bore axis.
-        n_world = ob.frame.DirToWorld(len > 0 ? Vec3d(-radial / len) : Vec3d::UnitX());
+        n = ob.frame.DirToFrame(len > 0 ? radial * (-1.0 / len) : V3{1, 0, 0});
         material = ob.inner_material;
       }
       break;
     }
   }
   hit->t = t;
-  hit->normal = n_world;
+  hit->normal = n;
   hit->material = material;
   hit->frame = &ob.frame;
   return true;
@@ -673,12 +794,19 @@ inline double HashUnit(int32_t x, int32_t y, int32_t z) {
   return static_cast<double>(Hash3(x, y, z) >> 8) * (1.0 / 16777216.0);
 }
 
+// floor() without a libm call (the build targets baseline x86-64, which has no roundsd).
+inline double FastFloor(double x) {
+  if (!(std::abs(x) < 1e15)) return std::floor(x);
+  const double t = static_cast<double>(static_cast<int64_t>(x));
+  return t > x ? t - 1.0 : t;
+}
+
 // Trilinear value noise with smoothstep weights, in [0, 1).
-double ValueNoise(const Vec3d& p) {
-  const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
+double ValueNoise(double px, double py, double pz) {
+  const double fx = FastFloor(px), fy = FastFloor(py), fz = FastFloor(pz);
   const int32_t ix = static_cast<int32_t>(fx), iy = static_cast<int32_t>(fy),
                 iz = static_cast<int32_t>(fz);
-  double ux = p.x() - fx, uy = p.y() - fy, uz = p.z() - fz;
+  double ux = px - fx, uy = py - fy, uz = pz - fz;
   ux = ux * ux * (3 - 2 * ux);
   uy = uy * uy * (3 - 2 * uy);
   uz = uz * uz * (3 - 2 * uz);
@@ -691,8 +819,9 @@ double ValueNoise(const Vec3d& p) {
               lerp(lerp(c001, c101, ux), lerp(c011, c111, ux), uy), uz);
 }
 
-double Fbm2(const Vec3d& p) {
-  return 0.65 * ValueNoise(p) + 0.35 * ValueNoise(2.03 * p + Vec3d(17.1, 3.7, 9.3));
+double Fbm2(double x, double y, double z) {
+  return 0.65 * ValueNoise(x, y, z) +
+         0.35 * ValueNoise(2.03 * x + 17.1, 2.03 * y + 3.7, 2.03 * z + 9.3);
 }
 
 // The two local coordinates of the face the normal points out of (dominant axis dropped).
@@ -711,7 +840,7 @@ inline void FaceCoords(const Vec3d& p_local, const Vec3d& n_local, double* u, do
 }
 
 // ---------------------------------------------------------------------------------------------
-// Camera rays and screen-space bounds.
+// Screen-space bounds.
 
 // Rectangle in normalised image coordinates (x/z, y/z).
 struct Rect {
@@ -755,83 +884,98 @@ struct Rect {
   }
 };
 
-// Exact bounds of a camera-frame sphere's image: the planes x = k z (and y = k z) tangent to it.
-Rect SphereRect(const Vec3d& c, double r) {
+// Exact bounds of a camera-frame sphere's image: the planes x = k z (and y = k z) tangent to it,
+// (cx - k cz)^2 = r^2 (1 + k^2).
+Rect SphereRect(const V3& c, double r) {
   Rect rect;
-  if (c.z() + r <= 0) {
+  if (c.z + r <= 0) {
     rect.none = true;
     return rect;
   }
-  if (c.z() <= r * (1 + 1e-9) + 1e-9) {
+  if (c.z <= r * (1 + 1e-9) + 1e-9) {
     rect.all = true;
     return rect;
   }
-  const double a = c.z() * c.z() - r * r;
+  const double a = c.z * c.z - r * r;
   const auto extent = [&](double cx, double* k0, double* k1) {
     const double s = r * std::sqrt(std::max(0.0, cx * cx + a));
-    *k0 = (cx * c.z() - s) / a;
-    *k1 = (cx * c.z() + s) / a;
+    *k0 = (cx * c.z - s) / a;
+    *k1 = (cx * c.z + s) / a;
   };
-  extent(c.x(), &rect.x0, &rect.x1);
-  extent(c.y(), &rect.y0, &rect.y1);
+  extent(c.x, &rect.x0, &rect.x1);
+  extent(c.y, &rect.y0, &rect.y1);
   return rect;
 }
 
-// Bounds of an oriented box from its corners (all in front of the camera), else "all".
-Rect BoxRect(const Isometry3d& camera_from_world, const Frame& frame, const Vec3d& half) {
-  Rect rect;
-  const Eigen::Matrix3d world_from_local = frame.rot_t.transpose();
+// Bounds of a camera-frame oriented box: its part in front of the near plane z = kNearZ is the
+// convex hull of the corners in front and the edges' crossings of the plane, so the projections
+// of those points bound it. Surfaces nearer than kNearZ are not rendered.
+Rect BoxRect(const Frame& frame, const V3& half) {
+  V3 c[8];
   for (int i = 0; i < 8; ++i) {
-    const Vec3d corner((i & 1) ? half.x() : -half.x(), (i & 2) ? half.y() : -half.y(),
-                       (i & 4) ? half.z() : -half.z());
-    const Vec3d pc = camera_from_world * (frame.origin + world_from_local * corner);
-    if (pc.z() <= 1e-6) {
-      Rect all;
-      all.all = true;
-      return all;
-    }
-    const double x = pc.x() / pc.z(), y = pc.y() / pc.z();
-    rect.x0 = std::min(rect.x0, x);
-    rect.x1 = std::max(rect.x1, x);
-    rect.y0 = std::min(rect.y0, y);
-    rect.y1 = std::max(rect.y1, y);
+    const V3 corner{(i & 1) ? half.x : -half.x, (i & 2) ? half.y : -half.y,
+                    (i & 4) ? half.z : -half.z};
+    c[i] = frame.origin + frame.DirToFrame(corner);
   }
+  Rect rect;
+  bool any = false;
+  const auto add = [&](double x, double y, double z) {
+    rect.x0 = std::min(rect.x0, x / z);
+    rect.x1 = std::max(rect.x1, x / z);
+    rect.y0 = std::min(rect.y0, y / z);
+    rect.y1 = std::max(rect.y1, y / z);
+    any = true;
+  };
+  for (int i = 0; i < 8; ++i)
+    if (c[i].z >= kNearZ) add(c[i].x, c[i].y, c[i].z);
+  for (int i = 0; i < 8; ++i)
+    for (int bit = 1; bit < 8; bit <<= 1) {
+      if (i & bit) continue;
+      const V3& a = c[i];
+      const V3& b = c[i | bit];
+      if ((a.z - kNearZ) * (b.z - kNearZ) >= 0) continue;
+      const double s = (kNearZ - a.z) / (b.z - a.z);
+      add(a.x + s * (b.x - a.x), a.y + s * (b.y - a.y), kNearZ);
+    }
+  if (!any) rect.none = true;
   return rect;
 }
 
 // Lower bound on the distance from p to any point of the object.
-double ObjectDistanceLowerBound(const Prepared& prep, const Object& ob, const Vec3d& p) {
+double ObjectDistanceLowerBound(const Prepared& prep, const Object& ob, const V3& p) {
   if (ob.is_blob) {
     double best = kInf;
     for (const PartGeom& pg : prep.blobs[ob.blob].parts)
-      best = std::min(best, (p - pg.bc).norm() - pg.br);
+      best = std::min(best, Norm(p - pg.bc) - pg.br);
     return std::max(0.0, best);
   }
   if (ob.type == PrimitiveType::kCapsule)
     return std::max(0.0, SegmentDistance(p, ob.a, ob.b) - ob.r);
-  double d = std::max(0.0, (p - ob.bc).norm() - ob.br);
+  double d = std::max(0.0, Norm(p - ob.bc) - ob.br);
   if (ob.has_obb) {
-    const Vec3d q = ob.frame.PointToLocal(p);
-    d = std::max(d, (q.cwiseAbs() - ob.half).cwiseMax(0.0).norm());
+    const V3 q = ob.frame.PointToLocal(p);
+    const V3 e{std::max(0.0, std::abs(q.x) - ob.half.x), std::max(0.0, std::abs(q.y) - ob.half.y),
+               std::max(0.0, std::abs(q.z) - ob.half.z)};
+    d = std::max(d, Norm(e));
   }
   return d;
 }
 
 // Can the capsule (segment s0 -> s1, radius rho) touch the object?
-bool CapsuleMayTouch(const Object& ob, const Vec3d& s0, const Vec3d& s1, double rho) {
+bool CapsuleMayTouch(const Object& ob, const V3& s0, const V3& s1, double rho) {
   if (SegmentDistance(ob.bc, s0, s1) > ob.br + rho) return false;
-  if (ob.has_obb && !ob.is_blob) {
-    // Segment vs the box grown by rho (contains the box's rho-neighbourhood).
-    const Vec3d a = ob.frame.PointToLocal(s0);
-    const Vec3d dl = ob.frame.PointToLocal(s1) - a;
-    const Vec3d h = ob.half + Vec3d::Constant(rho);
+  if (ob.has_obb) {
+    // Segment vs the box grown by rho (which contains the box's rho-neighbourhood).
+    const V3 a = ob.frame.PointToLocal(s0);
+    const V3 dl = ob.frame.PointToLocal(s1) - a;
     double lo = 0, hi = 1;
     for (int i = 0; i < 3; ++i) {
-      if (std::abs(dl[i]) < 1e-300) {
-        if (std::abs(a[i]) > h[i]) return false;
+      const double ai = Get(a, i), di = Get(dl, i), hi_ext = Get(ob.half, i) + rho;
+      if (std::abs(di) < 1e-300) {
+        if (std::abs(ai) > hi_ext) return false;
         continue;
       }
-      double ta = (-h[i] - a[i]) / dl[i], tb = (h[i] - a[i]) / dl[i];
+      double ta = (-hi_ext - ai) / di, tb = (hi_ext - ai) / di;
       if (ta > tb) std::swap(ta, tb);
       lo = std::max(lo, ta);
       hi = std::min(hi, tb);
@@ -841,27 +985,52 @@ bool CapsuleMayTouch(const Object& ob, const Vec3d& s0, const Vec3d& s1, double 
   return true;
 }
 
-// Newton solve of Distort(x) = xd, from `seed`. False when it does not converge.
-bool UndistortNewton(const Distortion& dist, const Vec2d& xd, Vec2d* x) {
+// Can the cone with apex `apex` around the sphere (m, rho) (the hull of every segment from the
+// apex into the sphere) touch the object? The capsule apex -> m of radius rho contains it; when
+// that touches, four capsules of growing radius along the axis contain it more tightly.
+bool ConeMayTouch(const Object& ob, const V3& apex, const V3& m, double rho) {
+  if (!CapsuleMayTouch(ob, m, apex, rho)) return false;
+  if (ob.has_obb) {
+    // A face plane of the box with the apex and the whole sphere outside it separates them.
+    const V3 a = ob.frame.PointToLocal(apex), c = ob.frame.PointToLocal(m);
+    for (int i = 0; i < 3; ++i) {
+      const double ai = Get(a, i), ci = Get(c, i), h = Get(ob.half, i);
+      if ((ai > h && ci - h > rho) || (ai < -h && -h - ci > rho)) return false;
+    }
+  }
+  constexpr int kPieces = 4;
+  const V3 axis = m - apex;
+  for (int i = 0; i < kPieces; ++i) {
+    const double s0 = static_cast<double>(i) / kPieces, s1 = static_cast<double>(i + 1) / kPieces;
+    if (CapsuleMayTouch(ob, apex + s0 * axis, apex + s1 * axis, rho * s1)) return true;
+  }
+  return false;
+}
+
+// Newton solve of Distort(x) = xd from the seed in *x. Stops once a step is below 1e-7 (the
+// iterate is then accurate to ~1e-14). False when it does not converge.
+bool UndistortNewton(const Distortion& dist, double xd, double yd, double* x, double* y) {
   const double k1 = dist.k1, k2 = dist.k2, k3 = dist.k3, p1 = dist.p1, p2 = dist.p2;
-  double u = x->x(), v = x->y();
-  for (int it = 0; it < 12; ++it) {
+  double u = *x, v = *y;
+  for (int it = 0; it < 10; ++it) {
     const double r2 = u * u + v * v;
     const double rad = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
     const double drad = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d rad / d r2
-    const double fx = u * rad + 2 * p1 * u * v + p2 * (r2 + 2 * u * u) - xd.x();
-    const double fy = v * rad + p1 * (r2 + 2 * v * v) + 2 * p2 * u * v - xd.y();
+    const double fx = u * rad + 2 * p1 * u * v + p2 * (r2 + 2 * u * u) - xd;
+    const double fy = v * rad + p1 * (r2 + 2 * v * v) + 2 * p2 * u * v - yd;
     const double j00 = rad + 2 * u * u * drad + 2 * p1 * v + 6 * p2 * u;
     const double j01 = 2 * u * v * drad + 2 * p1 * u + 2 * p2 * v;
     const double j11 = rad + 2 * v * v * drad + 6 * p1 * v + 2 * p2 * u;
     const double det = j00 * j11 - j01 * j01;
     if (!(std::abs(det) > 1e-12)) return false;
-    const double du = (fx * j11 - fy * j01) / det;
-    const double dv = (fy * j00 - fx * j01) / det;
+    const double inv = 1.0 / det;
+    const double du = (fx * j11 - fy * j01) * inv;
+    const double dv = (fy * j00 - fx * j01) * inv;
     u -= du;
     v -= dv;
-    if (du * du + dv * dv < 1e-30) {
-      *x = Vec2d(u, v);
+    if (du * du + dv * dv < 1e-14) {  // quadratic convergence: the new error is ~1e-14
+      *x = u;
+      *y = v;
       return std::isfinite(u) && std::isfinite(v);
     }
   }
@@ -869,63 +1038,483 @@ bool UndistortNewton(const Distortion& dist, const Vec2d& xd, Vec2d* x) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The frame renderer.
+// Vectorisable float kernels: many rays from one origin against one object.
+//
+// Each writes, per ray, the first root t > tmin of the object along the unit ray (+inf when
+// missed). The loops are branch-free (selects instead of branches, FastSqrt instead of
+// std::sqrt, whose errno contract stops GCC from vectorising) so -O3 turns them into SSE code.
+// They only decide visibility; the visible surface is then recomputed exactly in double.
 
-struct TileHit {
-  Hit hit;
-  Vec3d dir_world = Vec3d::UnitZ();
-  Vec3d ray_cam = Vec3d::UnitZ();
-  Vec3d point = Vec3d::Zero();
+constexpr float kFInf = std::numeric_limits<float>::infinity();
+
+// sqrt for x >= 0 to ~2e-7 relative (bit-trick reciprocal square root + 3 Newton steps); NaN or
+// garbage for x < 0, which callers mask.
+inline float FastSqrt(float x) {
+  uint32_t u;
+  std::memcpy(&u, &x, sizeof(u));
+  u = 0x5f3759dfu - (u >> 1);
+  float y;
+  std::memcpy(&y, &u, sizeof(y));
+  const float hx = 0.5f * x;
+  y = y * (1.5f - hx * y * y);
+  y = y * (1.5f - hx * y * y);
+  y = y * (1.5f - hx * y * y);
+  return x * y;
+}
+
+// Float geometry of one object in the render frame.
+struct FObj {
+  float m[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // local_from_frame rotation (ellipsoid: rows / radii)
+  float half[3] = {0, 0, 0};                 // box/gantry half extents; cylinder (r, r, h)
+  float ba[3] = {0, 0, 0};                   // capsule b - a
+  float baba = 0;                            // capsule |b - a|^2
+  float r2 = 0;                              // capsule radius^2
 };
 
+// Float constants of one object for rays from one origin.
+struct FConst {
+  float oc[3] = {0, 0, 0};  // origin - bounding-sphere centre (the sphere itself for kSphere)
+  float cc = 0;             // |oc|^2 - r^2
+  float ol[3] = {0, 0, 0};  // origin in local coordinates (ellipsoid: divided by the radii)
+  float olc = 0;            // ellipsoid |ol|^2 - 1; cylinder ol.x^2 + ol.y^2 - r^2; gantry: bore's
+  float oa[3] = {0, 0, 0}, ob[3] = {0, 0, 0};  // capsule: origin - a, origin - b
+  float baoa = 0, cq = 0, cca = 0, ccb = 0;    // capsule
+  bool scalar = false;      // use the scalar double path (blobs, origin inside a capsule)
+};
+
+// c ? a : b by bit masks: GCC if-converts it where a ternary would sink `a`'s computation into
+// a branch and stop vectorisation.
+inline float SelectF(bool c, float a, float b) {
+  uint32_t ua, ub;
+  std::memcpy(&ua, &a, sizeof(ua));
+  std::memcpy(&ub, &b, sizeof(ub));
+  const uint32_t m = 0u - static_cast<uint32_t>(c);
+  const uint32_t r = (ua & m) | (ub & ~m);
+  float f;
+  std::memcpy(&f, &r, sizeof(f));
+  return f;
+}
+
+inline float MinF(float a, float b) { return SelectF(a < b, a, b); }
+inline float MaxF(float a, float b) { return SelectF(a > b, a, b); }
+
+struct RaySoA {
+  const float* dx;
+  const float* dy;
+  const float* dz;
+};
+
+void KernelSphere(int n, RaySoA r, const FConst& k, float tmin, float* t) {
+  const float ox = k.oc[0], oy = k.oc[1], oz = k.oc[2], cc = k.cc;
+  for (int i = 0; i < n; ++i) {
+    const float b = ox * r.dx[i] + oy * r.dy[i] + oz * r.dz[i];
+    const float disc = b * b - cc;
+    const float s = FastSqrt(disc);
+    const float t0 = -b - s, t1 = -b + s;
+    const float tt = std::min(t0 > tmin ? t0 : kFInf, t1 > tmin ? t1 : kFInf);
+    t[i] = disc >= 0 ? tt : kFInf;
+  }
+}
+
+void KernelEllipsoid(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t) {
+  const float* m = f.m;
+  const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2], c = k.olc;
+  for (int i = 0; i < n; ++i) {
+    const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
+    const float ly = m[3] * r.dx[i] + m[4] * r.dy[i] + m[5] * r.dz[i];
+    const float lz = m[6] * r.dx[i] + m[7] * r.dy[i] + m[8] * r.dz[i];
+    const float a = lx * lx + ly * ly + lz * lz;
+    const float b = ox * lx + oy * ly + oz * lz;
+    const float disc = b * b - a * c;
+    const float s = FastSqrt(disc);
+    const float inv = 1.0f / a;
+    const float t0 = (-b - s) * inv, t1 = (-b + s) * inv;
+    const float tt = std::min(t0 > tmin ? t0 : kFInf, t1 > tmin ? t1 : kFInf);
+    t[i] = disc >= 0 ? tt : kFInf;
+  }
+}
+
+void KernelBox(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t) {
+  const float* m = f.m;
+  const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2];
+  const float hx = f.half[0], hy = f.half[1], hz = f.half[2];
+  for (int i = 0; i < n; ++i) {
+    const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
+    const float ly = m[3] * r.dx[i] + m[4] * r.dy[i] + m[5] * r.dz[i];
+    const float lz = m[6] * r.dx[i] + m[7] * r.dy[i] + m[8] * r.dz[i];
+    const float ix = 1.0f / lx, iy = 1.0f / ly, iz = 1.0f / lz;
+    const float ax = (-hx - ox) * ix, bx = (hx - ox) * ix;
+    const float ay = (-hy - oy) * iy, by = (hy - oy) * iy;
+    const float az = (-hz - oz) * iz, bz = (hz - oz) * iz;
+    const float t0 = std::max(std::max(std::min(ax, bx), std::min(ay, by)), std::min(az, bz));
+    const float t1 = std::min(std::min(std::max(ax, bx), std::max(ay, by)), std::max(az, bz));
+    const float tt = std::min(t0 > tmin ? t0 : kFInf, t1 > tmin ? t1 : kFInf);
+    t[i] = t0 <= t1 ? tt : kFInf;
+  }
+}
+
+// The slab interval [t0, t1] of the box (t0 > t1 when missed).
+void KernelBoxInterval(int n, RaySoA r, const FObj& f, const FConst& k, float* __restrict t0,
+                       float* __restrict t1) {
+  const float* m = f.m;
+  const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2];
+  const float hx = f.half[0], hy = f.half[1], hz = f.half[2];
+  for (int i = 0; i < n; ++i) {
+    const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
+    const float ly = m[3] * r.dx[i] + m[4] * r.dy[i] + m[5] * r.dz[i];
+    const float lz = m[6] * r.dx[i] + m[7] * r.dy[i] + m[8] * r.dz[i];
+    const float ix = 1.0f / lx, iy = 1.0f / ly, iz = 1.0f / lz;
+    const float ax = (-hx - ox) * ix, bx = (hx - ox) * ix;
+    const float ay = (-hy - oy) * iy, by = (hy - oy) * iy;
+    const float az = (-hz - oz) * iz, bz = (hz - oz) * iz;
+    t0[i] = std::max(std::max(std::min(ax, bx), std::min(ay, by)), std::min(az, bz));
+    t1[i] = std::min(std::min(std::max(ax, bx), std::max(ay, by)), std::max(az, bz));
+  }
+}
+
+void KernelCylinder(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t) {
+  const float* m = f.m;
+  const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2], c = k.olc, h = f.half[2];
+  for (int i = 0; i < n; ++i) {
+    const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
+    const float ly = m[3] * r.dx[i] + m[4] * r.dy[i] + m[5] * r.dz[i];
+    const float lz = m[6] * r.dx[i] + m[7] * r.dy[i] + m[8] * r.dz[i];
+    const float a = lx * lx + ly * ly + 1e-30f;  // along the axis: a huge interval
+    const float b = ox * lx + oy * ly;
+    const float disc = b * b - a * c;
+    const float s = FastSqrt(disc);
+    const float inv = 1.0f / a;
+    const float c0 = (-b - s) * inv, c1 = (-b + s) * inv;
+    const float iz = 1.0f / lz;
+    const float za = (-h - oz) * iz, zb = (h - oz) * iz;
+    const float t0 = std::max(c0, std::min(za, zb));
+    const float t1 = std::min(c1, std::max(za, zb));
+    const float tt = std::min(t0 > tmin ? t0 : kFInf, t1 > tmin ? t1 : kFInf);
+    t[i] = ((disc >= 0) & (t0 <= t1)) ? tt : kFInf;
+  }
+}
+
+void KernelCapsule(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t) {
+  const float bax = f.ba[0], bay = f.ba[1], baz = f.ba[2], baba = f.baba;
+  const float oax = k.oa[0], oay = k.oa[1], oaz = k.oa[2];
+  const float obx = k.ob[0], oby = k.ob[1], obz = k.ob[2];
+  const float baoa = k.baoa, cq = k.cq, cca = k.cca, ccb = k.ccb;
+  const float tiny = 1e-6f * baba;
+  for (int i = 0; i < n; ++i) {
+    const float dx = r.dx[i], dy = r.dy[i], dz = r.dz[i];
+    // Body (Inigo Quilez's capsule intersection).
+    const float bard = bax * dx + bay * dy + baz * dz;
+    const float rdoa = dx * oax + dy * oay + dz * oaz;
+    const float a = baba - bard * bard;
+    const float b = baba * rdoa - baoa * bard;
+    const float h = b * b - a * cq;
+    const float tb = (-b - FastSqrt(h)) / std::max(a, tiny);
+    const float y = baoa + tb * bard;
+    const bool body = (h >= 0) & (a > tiny) & (y > 0) & (y < baba);
+    // Caps: the nearer entry of the end spheres.
+    const float b1 = rdoa;
+    const float d1 = b1 * b1 - cca;
+    const float t1 = -b1 - FastSqrt(d1);
+    const float b2 = dx * obx + dy * oby + dz * obz;
+    const float d2 = b2 * b2 - ccb;
+    const float t2 = -b2 - FastSqrt(d2);
+    const float ta = d1 >= 0 ? t1 : kFInf;
+    const float tc = d2 >= 0 ? t2 : kFInf;
+    const float tcap = std::min(ta, tc);
+    const float tt = body ? tb : tcap;
+    t[i] = (tt > tmin) ? tt : kFInf;
+  }
+}
+
+// Box minus the bore (infinite cylinder along local z of radius^2 = olc + ol.x^2 + ol.y^2): the
+// first boundary crossing after tmin among box faces outside the bore and bore wall inside the
+// box. Three simple loops (GCC does not if-convert the fused one); `c0`/`c1` are scratch.
+void KernelGantry(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t,
+                  float* __restrict c0, float* __restrict c1) {
+  const float* m = f.m;
+  const float ox = k.ol[0], oy = k.ol[1], c = k.olc;
+  for (int i = 0; i < n; ++i) {  // the bore interval, empty (+inf, -inf) when missed
+    const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
+    const float ly = m[3] * r.dx[i] + m[4] * r.dy[i] + m[5] * r.dz[i];
+    const float a = lx * lx + ly * ly + 1e-30f;  // along the axis: a huge interval
+    const float b = ox * lx + oy * ly;
+    const float disc = b * b - a * c;
+    const float s = FastSqrt(disc);
+    const float inv = 1.0f / a;
+    const float e = (-b - s) * inv, x = (-b + s) * inv;
+    c0[i] = SelectF(disc >= 0, e, kFInf);
+    c1[i] = SelectF(disc >= 0, x, -kFInf);
+  }
+  KernelBoxInterval(n, r, f, k, t, c1 + kTilePixels);  // b0 -> t, b1 -> scratch
+  const float* b1s = c1 + kTilePixels;
+  for (int i = 0; i < n; ++i) {
+    const float b0 = t[i], b1 = b1s[i], e = c0[i], x = c1[i];
+    const int box = b0 <= b1;
+    const int out0 = (b0 <= e) | (b0 >= x);  // box entry outside the bore
+    const int out1 = (b1 <= e) | (b1 >= x);
+    const int in0 = (e >= b0) & (e <= b1);   // bore ends inside the box
+    const int in1 = (x >= b0) & (x <= b1);
+    const float e0 = (box & out0 & (b0 > tmin)) ? b0 : kFInf;
+    const float e1 = (box & out1 & (b1 > tmin)) ? b1 : kFInf;
+    const float e2 = (box & in0 & (e > tmin)) ? e : kFInf;
+    const float e3 = (box & in1 & (x > tmin)) ? x : kFInf;
+    t[i] = std::min(std::min(e0, e1), std::min(e2, e3));
+  }
+}
+
+// Dispatch: the first roots of n rays against one (non-scalar) object.
+// `scratch` holds 3 * kTilePixels floats.
+void ObjectRoots(const Object& ob, const FObj& f, const FConst& k, int n, RaySoA r, float tmin,
+                 float* t, float* scratch) {
+  switch (ob.type) {
+    case PrimitiveType::kSphere:
+      KernelSphere(n, r, k, tmin, t);
+      return;
+    case PrimitiveType::kEllipsoid:
+      KernelEllipsoid(n, r, f, k, tmin, t);
+      return;
+    case PrimitiveType::kCapsule:
+      KernelCapsule(n, r, f, k, tmin, t);
+      return;
+    case PrimitiveType::kBox:
+      KernelBox(n, r, f, k, tmin, t);
+      return;
+    case PrimitiveType::kCylinder:
+      KernelCylinder(n, r, f, k, tmin, t);
+      return;
+    case PrimitiveType::kGantry:
+      KernelGantry(n, r, f, k, tmin, t, scratch, scratch + kTilePixels);
+      return;
+  }
+}
+
+// Shadow-segment kernels: does the segment origin + s d, s in [0, dist], touch the object? They
+// write 0 (blocked) or +inf per ray, so UpdateOccluded treats them like roots. Closest-approach
+// tests need no square root, unlike the first-root kernels.
+void SegmentSphere(int n, RaySoA r, const float* __restrict dist, const FConst& k, float* t) {
+  const float ox = k.oc[0], oy = k.oc[1], oz = k.oc[2], cc = k.cc;
+  for (int i = 0; i < n; ++i) {
+    const float b = ox * r.dx[i] + oy * r.dy[i] + oz * r.dz[i];
+    const float sc = std::min(std::max(-b, 0.0f), dist[i]);
+    t[i] = (cc + sc * (2 * b + sc) <= 0) ? 0.0f : kFInf;
+  }
+}
+
+void SegmentEllipsoid(int n, RaySoA r, const float* __restrict dist, const FObj& f,
+                      const FConst& k, float* t) {
+  const float* m = f.m;
+  const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2], c = k.olc;
+  for (int i = 0; i < n; ++i) {
+    const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
+    const float ly = m[3] * r.dx[i] + m[4] * r.dy[i] + m[5] * r.dz[i];
+    const float lz = m[6] * r.dx[i] + m[7] * r.dy[i] + m[8] * r.dz[i];
+    const float a = lx * lx + ly * ly + lz * lz;
+    const float b = ox * lx + oy * ly + oz * lz;
+    const float sc = std::min(std::max(-b / a, 0.0f), dist[i]);
+    t[i] = (c + sc * (2 * b + sc * a) <= 0) ? 0.0f : kFInf;
+  }
+}
+
+// Closest points of the segment and the capsule's axis (Ericson, Real-Time Collision Detection
+// 5.1.9, with the clamped parameter recomputed unconditionally).
+void SegmentCapsule(int n, RaySoA r, const float* __restrict dist, const FObj& f,
+                    const FConst& k, float* t) {
+  const float bax = f.ba[0], bay = f.ba[1], baz = f.ba[2], e = f.baba, r2 = f.r2;
+  const float oax = k.oa[0], oay = k.oa[1], oaz = k.oa[2], fb = k.baoa;
+  const float inv_e = e > 0 ? 1.0f / e : 0.0f;
+  const float tiny = 1e-7f * e + 1e-30f;
+  for (int i = 0; i < n; ++i) {
+    const float dx = r.dx[i], dy = r.dy[i], dz = r.dz[i];
+    const float b = bax * dx + bay * dy + baz * dz;
+    const float c = oax * dx + oay * dy + oaz * dz;
+    const float denom = MaxF(e - b * b, tiny);
+    const float s0 = MinF(MaxF((b * fb - c * e) / denom, 0.0f), dist[i]);
+    const float u = MinF(MaxF((b * s0 + fb) * inv_e, 0.0f), 1.0f);
+    const float sc = MinF(MaxF(b * u - c, 0.0f), dist[i]);
+    const float wx = oax + sc * dx - u * bax;
+    const float wy = oay + sc * dy - u * bay;
+    const float wz = oaz + sc * dz - u * baz;
+    t[i] = SelectF(wx * wx + wy * wy + wz * wz <= r2, 0.0f, kFInf);
+  }
+}
+
+// Shadow test dispatch: t[i] < dist[i] where the segment is blocked.
+void ObjectSegments(const Object& ob, const FObj& f, const FConst& k, int n, RaySoA r,
+                    const float* dist, float tmin, float* t, float* scratch) {
+  switch (ob.type) {
+    case PrimitiveType::kSphere:
+      SegmentSphere(n, r, dist, k, t);
+      return;
+    case PrimitiveType::kEllipsoid:
+      SegmentEllipsoid(n, r, dist, f, k, t);
+      return;
+    case PrimitiveType::kCapsule:
+      SegmentCapsule(n, r, dist, f, k, t);
+      return;
+    default:
+      ObjectRoots(ob, f, k, n, r, tmin, t, scratch);
+      return;
+  }
+}
+
+// tmax = min(tmax, t) and best = oi where t won (NaN t never wins).
+void UpdateNearest(int n, const float* __restrict t, float* __restrict tmax, int* __restrict best,
+                   int oi) {
+  for (int i = 0; i < n; ++i) {
+    const float tt = t[i], tm = tmax[i];
+    const int b0 = best[i];
+    const int won = -static_cast<int>(tt < tm);
+    tmax[i] = std::min(tm, tt);
+    best[i] = (oi & won) | (b0 & ~won);
+  }
+}
+
+// occ |= t < dist, except for the ray's own object when that cannot shadow it (always, or on
+// the wrap-lit side: unlit = 1).
+void UpdateOccluded(int n, const float* __restrict t, const float* __restrict dist,
+                    const int* __restrict self, const int* __restrict unlit, int* __restrict occ,
+                    int oi, int always) {
+  for (int j = 0; j < n; ++j) {
+    const int skip = static_cast<int>(self[j] == oi) & (always | unlit[j]);
+    occ[j] |= static_cast<int>(t[j] < dist[j]) & (skip ^ 1);
+  }
+}
+
+FObj MakeFObj(const Object& ob) {
+  FObj f;
+  for (int i = 0; i < 9; ++i) f.m[i] = static_cast<float>(ob.frame.rot_t.m[i]);
+  if (ob.type == PrimitiveType::kEllipsoid) {
+    const double inv[3] = {ob.inv_radii.x, ob.inv_radii.y, ob.inv_radii.z};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        f.m[3 * i + j] = static_cast<float>(ob.frame.rot_t.m[3 * i + j] * inv[i]);
+  }
+  f.half[0] = static_cast<float>(ob.half.x);
+  f.half[1] = static_cast<float>(ob.half.y);
+  f.half[2] = static_cast<float>(ob.half.z);
+  const V3 ba = ob.b - ob.a;
+  f.ba[0] = static_cast<float>(ba.x);
+  f.ba[1] = static_cast<float>(ba.y);
+  f.ba[2] = static_cast<float>(ba.z);
+  f.baba = static_cast<float>(Norm2(ba));
+  f.r2 = static_cast<float>(ob.r * ob.r);
+  return f;
+}
+
+FConst MakeFConst(const Object& ob, const OriginConst& k, const V3& o) {
+  FConst f;
+  f.scalar = ob.is_blob || (ob.type == PrimitiveType::kCapsule && k.inside);
+  const auto set3 = [](float* dst, const V3& v) {
+    dst[0] = static_cast<float>(v.x);
+    dst[1] = static_cast<float>(v.y);
+    dst[2] = static_cast<float>(v.z);
+  };
+  set3(f.oc, k.oc);
+  f.cc = static_cast<float>(k.cc);
+  set3(f.ol, k.ol);
+  f.olc = static_cast<float>(k.olc);
+  if (ob.type == PrimitiveType::kCylinder)
+    f.olc = static_cast<float>(k.ol.x * k.ol.x + k.ol.y * k.ol.y - ob.half.x * ob.half.x);
+  if (ob.type == PrimitiveType::kGantry)
+    f.olc = ob.hole_r > 0
+                ? static_cast<float>(k.ol.x * k.ol.x + k.ol.y * k.ol.y - ob.hole_r * ob.hole_r)
+                : std::numeric_limits<float>::infinity();  // no bore: never inside it
+  set3(f.oa, k.oa);
+  set3(f.ob, k.ob);
+  f.baoa = static_cast<float>(k.baoa);
+  f.cq = static_cast<float>(k.cq);
+  f.cca = static_cast<float>(k.cca);
+  f.ccb = static_cast<float>(k.ccb);
+  (void)o;
+  return f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The frame renderer (everything in the camera frame).
+
 struct ThreadScratch {
-  std::vector<int> objs;         // tile objects, nearest first
-  std::vector<int> part_begin;   // per tile object: offset into parts (blobs), size objs + 1
+  // Tile rays: double for the exact recompute, float SoA for the kernels.
+  std::array<V3, kTilePixels> rays;
+  alignas(16) float dx[kTilePixels], dy[kTilePixels], dz[kTilePixels];
+  alignas(16) float tmax[kTilePixels], troot[kTilePixels];
+  alignas(16) float kscratch[3 * kTilePixels];  // kernel scratch
+  int best[kTilePixels];
+  std::array<Hit, kTilePixels> hit;  // final hits (blob hits as soon as found)
+  std::array<V3, kTilePixels> point;
+  // Tile lists.
+  std::vector<int> objs;        // tile objects, nearest first
+  std::vector<int> part_begin;  // per tile object: offset into parts (blobs), size objs + 1
   std::vector<int> parts;
-  std::vector<std::vector<int>> shadow_objs;  // per light
-  std::array<TileHit, kTilePx * kTilePx> hits;
-  std::array<Vec3d, kTilePx * kTilePx> rays;
-  MarchScratch march;
+  // Shadow batch of one light: rays from the light towards the tile's surface points.
+  std::vector<int> shadow_objs;
+  alignas(16) float sx[kTilePixels], sy[kTilePixels], sz[kTilePixels], sdist[kTilePixels];
+  int sself[kTilePixels], sunlit[kTilePixels], socc[kTilePixels], spix[kTilePixels];
+  std::vector<uint8_t> visible;  // [pixel * lights + l]: 1 = light l reaches the pixel
+  std::vector<int> march;
 };
 
 class FrameRenderer {
  public:
   FrameRenderer(const Scene& scene, const RenderOptions& opt)
-      : scene_(scene), opt_(opt), prep_(PrepareScene(scene)) {
+      : scene_(scene),
+        opt_(opt),
+        world_from_camera_(opt.world_from_camera),
+        prep_(PrepareScene(scene, opt.world_from_camera.inverse())) {
     const PinholeCamera& cam = opt.camera;
     width_ = cam.width_px;
     height_ = cam.height_px;
     tiles_x_ = (width_ + kTilePx - 1) / kTilePx;
     tiles_y_ = (height_ + kTilePx - 1) / kTilePx;
-    world_from_camera_ = opt.world_from_camera;
-    camera_from_world_ = opt.world_from_camera.inverse();
-    r_wc_ = world_from_camera_.linear();
-    origin_ = world_from_camera_.translation();
-    max_t_ = opt.max_distance_m > 0 ? opt.max_distance_m : 100.0;
+    max_t_ = opt.max_distance_m;
     distorted_ = !cam.distortion.IsZero();
+    const Isometry3d camera_from_world = opt.world_from_camera.inverse();
+    for (const Light& l : scene.lights) {
+      lights_.push_back(l);
+      light_pos_.push_back(ToV3(camera_from_world * l.position));
+    }
 
     const int n = static_cast<int>(prep_.objects.size());
+    num_objects_ = n;
     near_.resize(n);
     rects_.resize(n);
     part_rects_.resize(prep_.blobs.size());
+    for (const Object& ob : prep_.objects) fobjs_.push_back(MakeFObj(ob));
+    // Origin 0 = the camera, 1 + l = light l.
+    const int origins = 1 + static_cast<int>(lights_.size());
+    consts_.resize(static_cast<size_t>(origins) * n);
+    fconsts_.resize(static_cast<size_t>(origins) * n);
+    part_consts_.resize(static_cast<size_t>(origins) * prep_.total_parts);
+    for (int org = 0; org < origins; ++org) {
+      const V3 o = org == 0 ? V3{0, 0, 0} : light_pos_[org - 1];
+      for (int i = 0; i < n; ++i) {
+        const size_t idx = static_cast<size_t>(org) * n + i;
+        consts_[idx] = MakeOriginConst(prep_.objects[i], o);
+        fconsts_[idx] = MakeFConst(prep_.objects[i], consts_[idx], o);
+      }
+      for (const BlobGeom& g : prep_.blobs)
+        for (size_t p = 0; p < g.parts.size(); ++p) {
+          PartConst& pc = part_consts_[static_cast<size_t>(org) * prep_.total_parts +
+                                       g.part_offset + p];
+          pc.oc = o - g.parts[p].bc;
+          pc.cc = Norm2(pc.oc) - g.parts[p].br * g.parts[p].br;
+        }
+    }
     for (int i = 0; i < n; ++i) {
       const Object& ob = prep_.objects[i];
-      near_[i] = ObjectDistanceLowerBound(prep_, ob, origin_);
+      near_[i] = ObjectDistanceLowerBound(prep_, ob, V3{0, 0, 0});
       Rect rect;
       if (ob.is_blob) {
         rect.none = true;
         std::vector<Rect>& pr = part_rects_[ob.blob];
         for (const PartGeom& pg : prep_.blobs[ob.blob].parts) {
-          pr.push_back(SphereRect(camera_from_world_ * pg.bc, pg.br));
+          pr.push_back(SphereRect(pg.bc, pg.br));
           rect = rect.Union(pr.back());
         }
       } else if (ob.type == PrimitiveType::kCapsule) {
-        const double rr = ob.r;
-        rect = SphereRect(camera_from_world_ * ob.a, rr)
-                   .Union(SphereRect(camera_from_world_ * ob.b, rr));
+        rect = SphereRect(ob.a, ob.r).Union(SphereRect(ob.b, ob.r));
       } else {
-        rect = SphereRect(camera_from_world_ * ob.bc, ob.br);
-        if (ob.has_obb) rect = rect.Intersect(BoxRect(camera_from_world_, ob.frame, ob.half));
+        rect = SphereRect(ob.bc, ob.br);
+        if (ob.has_obb) rect = rect.Intersect(BoxRect(ob.frame, ob.half));
       }
       rects_[i] = rect;
       if (!rect.none) order_.push_back(i);
@@ -933,7 +1522,11 @@ class FrameRenderer {
     std::sort(order_.begin(), order_.end(), [&](int a, int b) {
       return near_[a] != near_[b] ? near_[a] < near_[b] : a < b;
     });
-    for (const Light& l : scene.lights) lights_.push_back(l);
+    // Specular cut-off per material: below it max(0, n.h)^shininess < kSpecularCutoff.
+    for (const Material& m : prep_.materials)
+      spec_cut_.push_back(m.specular > 0 && m.shininess > 0
+                              ? std::pow(kSpecularCutoff, 1.0 / m.shininess)
+                              : 0.0);
   }
 
   RenderResult Run(int threads) {
@@ -947,10 +1540,10 @@ class FrameRenderer {
     res.view_cos = cv::Mat(height_, width_, CV_32FC1, cv::Scalar(0));
     threads = std::clamp(threads, 1, std::max(1, tiles_y_));
     const auto worker = [&](int k) {
-      ThreadScratch s;
-      s.shadow_objs.resize(lights_.size());
+      auto s = std::make_unique<ThreadScratch>();
+      s->visible.resize(static_cast<size_t>(kTilePixels) * std::max<size_t>(1, lights_.size()));
       for (int ty = k; ty < tiles_y_; ty += threads)
-        for (int tx = 0; tx < tiles_x_; ++tx) RenderTile(tx, ty, &s, &res);
+        for (int tx = 0; tx < tiles_x_; ++tx) RenderTile(tx, ty, s.get(), &res);
     };
     if (threads == 1) {
       worker(0);
@@ -964,37 +1557,113 @@ class FrameRenderer {
   }
 
  private:
-  // Camera-frame unit ray through pixel (u, v); `seed` carries the previous undistorted point.
-  Vec3d PixelRay(int u, int v, Vec2d* seed, bool have_seed) const {
+  size_t Index(int origin, int object) const {
+    return static_cast<size_t>(origin) * num_objects_ + object;
+  }
+  const PartConst* PartConsts(int origin, const Object& ob) const {
+    if (!ob.is_blob) return nullptr;
+    return &part_consts_[static_cast<size_t>(origin) * prep_.total_parts +
+                         prep_.blobs[ob.blob].part_offset];
+  }
+
+  // Unit rays of one tile row and their bounds in normalised coordinates. With distortion each
+  // pixel is undistorted by Newton's method, seeded by extrapolating the row's previous solutions
+  // (quadratically from the fourth pixel on) or, for the row's first pixel, by the solution above
+  // it in `col0` (the fixed-point solver for the tile's first row).
+  void RowRays(int v, int u0, int u1, bool first_row, double col0[2], V3* out, Rect* bounds) const {
     const PinholeCamera& cam = opt_.camera;
-    const Vec2d xd((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy);
-    Vec2d xn = xd;
-    if (distorted_) {
-      Vec2d x = have_seed ? *seed : xd;
-      if (!UndistortNewton(cam.distortion, xd, &x)) x = cam.Undistort(xd);
-      *seed = x;
-      xn = x;
+    const double yd = (v - cam.cy) / cam.fy;
+    double p1x = 0, p1y = 0, p2x = 0, p2y = 0, p3x = 0, p3y = 0;  // previous three solutions
+    for (int u = u0; u < u1; ++u) {
+      const double xd = (u - cam.cx) / cam.fx;
+      double x = xd, y = yd;
+      if (distorted_) {
+        const int i = u - u0;
+        bool ok = false;
+        if (i == 0) {
+          if (!first_row) {
+            x = col0[0];
+            y = col0[1];
+            ok = UndistortNewton(cam.distortion, xd, yd, &x, &y);
+          }
+        } else {
+          if (i >= 3) {
+            x = 3 * (p1x - p2x) + p3x;
+            y = 3 * (p1y - p2y) + p3y;
+          } else if (i == 2) {
+            x = 2 * p1x - p2x;
+            y = 2 * p1y - p2y;
+          } else {
+            x = p1x;
+            y = p1y;
+          }
+          ok = UndistortNewton(cam.distortion, xd, yd, &x, &y);
+        }
+        if (!ok) {
+          const Vec2d xn = cam.Undistort(Vec2d(xd, yd));
+          x = xn.x();
+          y = xn.y();
+        }
+        if (i == 0) {
+          col0[0] = x;
+          col0[1] = y;
+        }
+        p3x = p2x;
+        p3y = p2y;
+        p2x = p1x;
+        p2y = p1y;
+        p1x = x;
+        p1y = y;
+      }
+      const double inv = 1.0 / std::sqrt(x * x + y * y + 1.0);
+      out[u - u0] = V3{x * inv, y * inv, inv};
+      bounds->x0 = std::min(bounds->x0, x);
+      bounds->x1 = std::max(bounds->x1, x);
+      bounds->y0 = std::min(bounds->y0, y);
+      bounds->y1 = std::max(bounds->y1, y);
     }
-    return Vec3d(xn.x(), xn.y(), 1.0).normalized();
+  }
+
+  // Nearest surface along one primary ray by the exact double path over the tile's objects.
+  bool ClosestExact(const ThreadScratch& s, const V3& d, Hit* out, std::vector<int>* march) const {
+    double tmax = max_t_;
+    int best = -1;
+    Hit h;
+    for (size_t k = 0; k < s.objs.size(); ++k) {
+      const int oi = s.objs[k];
+      if (near_[oi] >= tmax) break;
+      const Object& ob = prep_.objects[oi];
+      const OriginConst& kc = consts_[Index(0, oi)];
+      if (!SphereMayHitK(kc.oc, kc.cc, d, tmax)) continue;
+      const int pb = s.part_begin[k];
+      const int pn = s.part_begin[k + 1] - pb;
+      if (IntersectObject<kFull>(prep_, ob, kc, PartConsts(0, ob), V3{0, 0, 0}, d, kTMin, tmax,
+                                 ob.is_blob ? s.parts.data() + pb : nullptr, pn, march, &h)) {
+        tmax = h.t;
+        best = oi;
+        *out = h;
+      }
+    }
+    out->object = best;
+    return best >= 0;
   }
 
   void RenderTile(int tx, int ty, ThreadScratch* s, RenderResult* res) const {
     const int u0 = tx * kTilePx, v0 = ty * kTilePx;
     const int u1 = std::min(u0 + kTilePx, width_), v1 = std::min(v0 + kTilePx, height_);
     const int tw = u1 - u0;
+    const int npx = tw * (v1 - v0);
     // 1. Rays and their bounds.
     Rect tile;
-    for (int v = v0; v < v1; ++v) {
-      Vec2d seed;
-      for (int u = u0; u < u1; ++u) {
-        const Vec3d r = PixelRay(u, v, &seed, u > u0);
-        s->rays[(v - v0) * tw + (u - u0)] = r;
-        const double x = r.x() / r.z(), y = r.y() / r.z();
-        tile.x0 = std::min(tile.x0, x);
-        tile.x1 = std::max(tile.x1, x);
-        tile.y0 = std::min(tile.y0, y);
-        tile.y1 = std::max(tile.y1, y);
-      }
+    double col0[2] = {0, 0};
+    for (int v = v0; v < v1; ++v)
+      RowRays(v, u0, u1, v == v0, col0, &s->rays[(v - v0) * tw], &tile);
+    for (int i = 0; i < npx; ++i) {
+      s->dx[i] = static_cast<float>(s->rays[i].x);
+      s->dy[i] = static_cast<float>(s->rays[i].y);
+      s->dz[i] = static_cast<float>(s->rays[i].z);
+      s->tmax[i] = static_cast<float>(max_t_);
+      s->best[i] = -1;
     }
     // 2. Objects (and blob parts) overlapping the tile, nearest first.
     s->objs.clear();
@@ -1016,50 +1685,138 @@ class FrameRenderer {
     s->part_begin.push_back(static_cast<int>(s->parts.size()));
     const int nobj = static_cast<int>(s->objs.size());
 
-    // 3. Primary rays.
-    Vec3d lo = Vec3d::Constant(kInf), hi = Vec3d::Constant(-kInf);
-    bool any_hit = false;
-    for (int v = v0; v < v1; ++v) {
-      for (int u = u0; u < u1; ++u) {
-        TileHit& th = s->hits[(v - v0) * tw + (u - u0)];
-        th.ray_cam = s->rays[(v - v0) * tw + (u - u0)];
-        th.dir_world = r_wc_ * th.ray_cam;
-        th.hit = Hit();
-        double tmax = max_t_;
+    // 3. Primary visibility, object by object over all the tile's rays.
+    const RaySoA rays{s->dx, s->dy, s->dz};
+    const float tmin_f = static_cast<float>(kTMin);
+    float tile_far = static_cast<float>(max_t_);  // an upper bound of max_i tmax[i]
+    for (int k = 0; k < nobj; ++k) {
+      const int oi = s->objs[k];
+      if (near_[oi] >= tile_far) {
+        tile_far = *std::max_element(s->tmax, s->tmax + npx);
+        if (near_[oi] >= tile_far) continue;
+      }
+      const Object& ob = prep_.objects[oi];
+      const FConst& fk = fconsts_[Index(0, oi)];
+      if (fk.scalar) {
+        const OriginConst& kc = consts_[Index(0, oi)];
+        const int pb = s->part_begin[k];
+        const int pn = s->part_begin[k + 1] - pb;
         Hit h;
-        for (int k = 0; k < nobj; ++k) {
-          const int oi = s->objs[k];
-          if (near_[oi] >= tmax) break;
-          const Object& ob = prep_.objects[oi];
-          if (!SphereMayHit(origin_, th.dir_world, ob.bc, ob.br, tmax)) continue;
-          const int pb = s->part_begin[k];
-          const int pn = s->part_begin[k + 1] - pb;
-          if (IntersectObject(prep_, ob, origin_, th.dir_world, kTMin, tmax,
-                              ob.is_blob ? s->parts.data() + pb : nullptr, pn, &s->march, &h)) {
-            tmax = h.t;
+        for (int i = 0; i < npx; ++i) {
+          const double tm = s->tmax[i];
+          if (!SphereMayHitK(kc.oc, kc.cc, s->rays[i], tm)) continue;
+          if (IntersectObject<kFull>(prep_, ob, kc, PartConsts(0, ob), V3{0, 0, 0}, s->rays[i],
+                                     kTMin, tm, ob.is_blob ? s->parts.data() + pb : nullptr, pn,
+                                     &s->march, &h) &&
+              static_cast<float>(h.t) < s->tmax[i]) {
             h.object = oi;
-            th.hit = h;
+            s->hit[i] = h;
+            s->tmax[i] = static_cast<float>(h.t);
+            s->best[i] = oi;
           }
         }
-        if (th.hit.object >= 0) {
-          th.point = origin_ + th.hit.t * th.dir_world;
-          lo = lo.cwiseMin(th.point);
-          hi = hi.cwiseMax(th.point);
-          any_hit = true;
+        continue;
+      }
+      ObjectRoots(ob, fobjs_[oi], fk, npx, rays, tmin_f, s->troot, s->kscratch);
+      UpdateNearest(npx, s->troot, s->tmax, s->best, oi);
+    }
+    // The visible surface, exactly: the winner's intersection again in double (its first root),
+    // or a full double search where float and double disagree (grazing silhouettes).
+    V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
+    bool any_hit = false;
+    for (int i = 0; i < npx; ++i) {
+      const int b = s->best[i];
+      Hit& h = s->hit[i];
+      if (b < 0) {
+        h.object = -1;
+        continue;
+      }
+      const Object& ob = prep_.objects[b];
+      if (!fconsts_[Index(0, b)].scalar) {
+        const double tf = s->tmax[i];
+        if (IntersectObject<kFull>(prep_, ob, consts_[Index(0, b)], nullptr, V3{0, 0, 0},
+                                   s->rays[i], kTMin, tf * (1 + 1e-4) + 1e-4, nullptr, 0,
+                                   &s->march, &h)) {
+          h.object = b;
+        } else if (!ClosestExact(*s, s->rays[i], &h, &s->march)) {
+          continue;
         }
       }
+      s->point[i] = h.t * s->rays[i];
+      lo = Min(lo, s->point[i]);
+      hi = Max(hi, s->point[i]);
+      any_hit = true;
     }
     if (!any_hit) return;
 
-    // 4. Shadow candidates per light.
-    const Vec3d m = 0.5 * (lo + hi);
-    const double rho = 0.5 * (hi - lo).norm() + 2 * kShadowBias;
-    for (size_t l = 0; l < lights_.size(); ++l) {
-      std::vector<int>& cand = s->shadow_objs[l];
-      cand.clear();
+    // 4. Shadows, light by light: rays from the light to every lit-facing surface point, tested
+    // object by object against the objects near the tile's shadow cone.
+    const int nl = static_cast<int>(lights_.size());
+    const V3 m = 0.5 * (lo + hi);
+    const double rho = 0.5 * Norm(hi - lo) + 2 * kShadowBias;
+    std::fill(s->visible.begin(), s->visible.begin() + static_cast<size_t>(npx) * nl, 1);
+    for (int l = 0; l < nl; ++l) {
       if (!opt_.shadows || !lights_[l].casts_shadow) continue;
-      for (int oi = 0; oi < static_cast<int>(prep_.objects.size()); ++oi)
-        if (CapsuleMayTouch(prep_.objects[oi], m, lights_[l].position, rho)) cand.push_back(oi);
+      std::vector<int>& cand = s->shadow_objs;
+      cand.clear();
+      for (int oi = 0; oi < num_objects_; ++oi)
+        if (ConeMayTouch(prep_.objects[oi], light_pos_[l], m, rho)) cand.push_back(oi);
+      if (cand.empty()) continue;
+      // The batch: pixels whose surface faces the light (within the wrap band).
+      int ns = 0;
+      const V3& lp = light_pos_[l];
+      for (int i = 0; i < npx; ++i) {
+        const Hit& h = s->hit[i];
+        if (h.object < 0) continue;
+        const V3 n = FacingNormal(h.normal, s->rays[i]);
+        const V3 to_light = lp - s->point[i];
+        const double d2 = Norm2(to_light);
+        if (d2 <= 1e-18) continue;
+        const double ndl = Dot(n, to_light) / std::sqrt(d2);
+        const double wrap = std::clamp<double>(prep_.materials[h.material].subsurface, 0.0, 1.0);
+        if (ndl + wrap <= 0) continue;  // unlit anyway
+        const V3 delta = s->point[i] + kShadowBias * n - lp;
+        const double dist = Norm(delta);
+        if (dist <= kShadowBias) continue;
+        const V3 d = delta * (1.0 / dist);
+        s->sx[ns] = static_cast<float>(d.x);
+        s->sy[ns] = static_cast<float>(d.y);
+        s->sz[ns] = static_cast<float>(d.z);
+        s->sdist[ns] = static_cast<float>(dist);
+        s->sself[ns] = h.object;
+        s->sunlit[ns] = ndl > 0 ? 0 : 1;
+        s->socc[ns] = 0;
+        s->spix[ns] = i;
+        ++ns;
+      }
+      if (ns == 0) continue;
+      const RaySoA srays{s->sx, s->sy, s->sz};
+      for (int oi : cand) {
+        const Object& ob = prep_.objects[oi];
+        const FConst& fk = fconsts_[Index(1 + l, oi)];
+        // A convex object never shadows its own lit side; on the wrap-lit side (n.L <= 0, the
+        // subsurface terminator) the object's own body is ignored, or wrap lighting would vanish.
+        const int self_always = ob.convex ? 1 : 0;
+        if (fk.scalar) {
+          const OriginConst& kc = consts_[Index(1 + l, oi)];
+          for (int j = 0; j < ns; ++j) {
+            if (s->socc[j]) continue;
+            if (s->sself[j] == oi && (self_always || s->sunlit[j])) continue;
+            const V3 d{s->sx[j], s->sy[j], s->sz[j]};
+            const V3 dn = Normalized(d);
+            const double dist = s->sdist[j];
+            if (!SphereMayHitK(kc.oc, kc.cc, dn, dist)) continue;
+            if (IntersectObject<kAnyHit>(prep_, ob, kc, PartConsts(1 + l, ob), lp, dn, kTMin, dist,
+                                         nullptr, 0, &s->march, nullptr))
+              s->socc[j] = 1;
+          }
+          continue;
+        }
+        ObjectSegments(ob, fobjs_[oi], fk, ns, srays, s->sdist, tmin_f, s->troot, s->kscratch);
+        UpdateOccluded(ns, s->troot, s->sdist, s->sself, s->sunlit, s->socc, oi, self_always);
+      }
+      for (int j = 0; j < ns; ++j)
+        if (s->socc[j]) s->visible[static_cast<size_t>(s->spix[j]) * nl + l] = 0;
     }
 
     // 5. Shade and write.
@@ -1071,94 +1828,95 @@ class FrameRenderer {
       auto* nrm = res->normal.ptr<cv::Vec3f>(v);
       auto* vcs = res->view_cos.ptr<float>(v);
       for (int u = u0; u < u1; ++u) {
-        const TileHit& th = s->hits[(v - v0) * tw + (u - u0)];
-        if (th.hit.object < 0) continue;
-        const Object& ob = prep_.objects[th.hit.object];
-        Vec3d n = th.hit.normal;
-        if (n.dot(th.dir_world) > 0) n = -n;
-        const Vec3f c = Shade(th, n, ob, s);
-        rad[u] = cv::Vec3f(c.z(), c.y(), c.x());
-        dep[u] = static_cast<float>(th.hit.t * th.ray_cam.z());
+        const int i = (v - v0) * tw + (u - u0);
+        const Hit& h = s->hit[i];
+        if (h.object < 0) continue;
+        const Object& ob = prep_.objects[h.object];
+        const V3& d = s->rays[i];
+        const V3 n = FacingNormal(h.normal, d);
+        float c[3];
+        Shade(h, s->point[i], d, n, ob, &s->visible[static_cast<size_t>(i) * nl], c);
+        rad[u] = cv::Vec3f(c[2], c[1], c[0]);
+        dep[u] = static_cast<float>(s->point[i].z);
         ins[u] = static_cast<uint16_t>(std::clamp(ob.instance, 0, 65535));
-        drp[u] = prep_.materials[th.hit.material].depth_dropout;
-        const Vec3d nc = r_wc_.transpose() * n;
-        nrm[u] = cv::Vec3f(static_cast<float>(nc.x()), static_cast<float>(nc.y()),
-                           static_cast<float>(nc.z()));
-        vcs[u] = static_cast<float>(std::min(1.0, std::abs(n.dot(th.dir_world))));
+        drp[u] = prep_.materials[h.material].depth_dropout;
+        nrm[u] = cv::Vec3f(static_cast<float>(n.x), static_cast<float>(n.y),
+                           static_cast<float>(n.z));
+        vcs[u] = static_cast<float>(std::min(1.0, std::abs(Dot(n, d))));
       }
     }
   }
 
-  // Linear RGB radiance at a primary hit; n faces the camera.
-  Vec3f Shade(const TileHit& th, const Vec3d& n, const Object& ob, ThreadScratch* s) const {
-    const Material& mat = prep_.materials[th.hit.material];
-    const Vec3d& p = th.point;
-    const Frame& frame = th.hit.frame ? *th.hit.frame : ob.frame;
-    const Vec3f albedo = MaterialAlbedo(mat, p, frame.PointToLocal(p), frame.DirToLocal(n));
-    const Vec3d view = -th.dir_world;
-    Vec3d irradiance = scene_.ambient.cast<double>();
-    Vec3d spec = Vec3d::Zero();
+  static V3 FacingNormal(const V3& n, const V3& d) { return Dot(n, d) > 0 ? -n : n; }
+
+  // Linear RGB radiance at a primary hit; n faces the camera; visible[l] = light l unshadowed.
+  void Shade(const Hit& h, const V3& p, const V3& dir, const V3& n, const Object& ob,
+             const uint8_t* visible, float out[3]) const {
+    const int mid = h.material;
+    const Material& mat = prep_.materials[mid];
+    Vec3f albedo = mat.albedo;
+    if (mat.texture != Texture::kNone) {
+      const Frame& frame = h.frame ? *h.frame : ob.frame;
+      const Vec3d p_world = world_from_camera_ * ToEigen(p);
+      albedo = MaterialAlbedo(mat, p_world, ToEigen(frame.PointToLocal(p)),
+                              ToEigen(frame.DirToLocal(n)));
+    }
+    const V3 view = -dir;
+    double ir = scene_.ambient.x(), ig = scene_.ambient.y(), ib = scene_.ambient.z();
+    double sr = 0, sg = 0, sb = 0;
     const double wrap = std::clamp(static_cast<double>(mat.subsurface), 0.0, 1.0);
-    const Vec3d shadow_origin = p + kShadowBias * n;
+    const double inv_wrap = 1.0 / (1.0 + wrap);
     for (size_t l = 0; l < lights_.size(); ++l) {
+      if (!visible[l]) continue;
       const Light& light = lights_[l];
-      const Vec3d to_light = light.position - p;
-      const double d2 = to_light.squaredNorm();
+      const V3 to_light = light_pos_[l] - p;
+      const double d2 = Norm2(to_light);
       if (d2 <= 1e-18) continue;
-      const double dist = std::sqrt(d2);
-      const Vec3d ldir = to_light / dist;
-      const double ndl = n.dot(ldir);
-      const double diffuse = std::max(0.0, (ndl + wrap) / (1.0 + wrap));
+      const double inv_d = 1.0 / std::sqrt(d2);
+      const V3 ldir = to_light * inv_d;
+      const double ndl = Dot(n, ldir);
+      const double diffuse = (ndl + wrap) * inv_wrap;
       if (diffuse <= 0) continue;
-      if (!s->shadow_objs[l].empty() &&
-          Occluded(shadow_origin, light.position, th.hit.object, ndl > 0, s->shadow_objs[l],
-                   &s->march))
-        continue;
-      const Vec3d e = light.color.cast<double>() * (light.intensity / d2);
-      irradiance += e * diffuse;
-      if (ndl > 0 && mat.specular > 0) {
-        const Vec3d hv = (ldir + view).normalized();
-        const double nh = n.dot(hv);
-        if (nh > 0) spec += e * (mat.specular * std::pow(nh, static_cast<double>(mat.shininess)));
+      const double e = light.intensity * inv_d * inv_d;
+      const double er = light.color.x() * e, eg = light.color.y() * e, eb = light.color.z() * e;
+      ir += er * diffuse;
+      ig += eg * diffuse;
+      ib += eb * diffuse;
+      if (ndl > 0 && spec_cut_[mid] > 0) {
+        const V3 hv = Normalized(ldir + view);
+        const double nh = Dot(n, hv);
+        if (nh > spec_cut_[mid]) {
+          const double sp = mat.specular * PowUnit(nh, mat.shininess);
+          sr += er * sp;
+          sg += eg * sp;
+          sb += eb * sp;
+        }
       }
     }
-    const Vec3d a = albedo.cast<double>();
-    const Vec3d out = a.cwiseProduct(irradiance) + spec + mat.emissive * a;
-    return out.cast<float>();
-  }
-
-  bool Occluded(const Vec3d& from, const Vec3d& light_pos, int self, bool self_lit,
-                const std::vector<int>& cand, MarchScratch* march) const {
-    const Vec3d delta = light_pos - from;
-    const double dist = delta.norm();
-    if (dist <= kShadowBias) return false;
-    const Vec3d d = delta / dist;
-    const double tmax = dist - kShadowBias;
-    for (int oi : cand) {
-      const Object& ob = prep_.objects[oi];
-      // A convex object never shadows its own lit side; on the wrap-lit side (n.L <= 0, the
-      // subsurface terminator) the object's own body is ignored, or wrap lighting would vanish.
-      if (oi == self && (ob.convex || !self_lit)) continue;
-      if (!SphereMayHit(from, d, ob.bc, ob.br, tmax)) continue;
-      if (IntersectObject(prep_, ob, from, d, kTMin, tmax, nullptr, 0, march, nullptr)) return true;
-    }
-    return false;
+    const double em = mat.emissive;
+    out[0] = static_cast<float>(albedo.x() * (ir + em) + sr);
+    out[1] = static_cast<float>(albedo.y() * (ig + em) + sg);
+    out[2] = static_cast<float>(albedo.z() * (ib + em) + sb);
   }
 
   const Scene& scene_;
   const RenderOptions& opt_;
+  Isometry3d world_from_camera_;
   Prepared prep_;
-  int width_ = 0, height_ = 0, tiles_x_ = 0, tiles_y_ = 0;
-  Isometry3d world_from_camera_, camera_from_world_;
-  Eigen::Matrix3d r_wc_;
-  Vec3d origin_;
+  int width_ = 0, height_ = 0, tiles_x_ = 0, tiles_y_ = 0, num_objects_ = 0;
   double max_t_ = 100;
   bool distorted_ = false;
+  std::vector<Light> lights_;
+  std::vector<V3> light_pos_;  // camera frame
   std::vector<double> near_;
   std::vector<Rect> rects_;
   std::vector<std::vector<Rect>> part_rects_;
   std::vector<int> order_;
-  std::vector<Light> lights_;
+  std::vector<FObj> fobjs_;             // per object
+  std::vector<OriginConst> consts_;     // [origin][object]
+  std::vector<FConst> fconsts_;         // [origin][object]
+  std::vector<PartConst> part_consts_;  // [origin][blob part]
+  std::vector<double> spec_cut_;        // per material
 };
 
 }  // namespace
@@ -1213,18 +1971,29 @@ RenderResult Render(const Scene& scene, const RenderOptions& options) {
 std::optional<RayHit> CastRay(const Scene& scene, const Vec3d& origin_world, const Vec3d& dir_world,
                               int ignore_instance, double max_distance_m) {
   const double len = dir_world.norm();
-  if (!(len > 0) || !std::isfinite(len)) return std::nullopt;
-  const Vec3d d = dir_world / len;
-  const Prepared prep = PrepareScene(scene);
-  MarchScratch march;
+  if (!(len > 0) || !std::isfinite(len) || !origin_world.allFinite()) return std::nullopt;
+  const V3 d = ToV3(dir_world / len);
+  const V3 o = ToV3(origin_world);
+  const Prepared prep = PrepareScene(scene, Isometry3d::Identity());
+  std::vector<int> march;
+  std::vector<PartConst> pk;
   Hit best;
   double tmax = max_distance_m;
   for (int oi = 0; oi < static_cast<int>(prep.objects.size()); ++oi) {
     const Object& ob = prep.objects[oi];
     if (ob.instance == ignore_instance) continue;
-    if (!SphereMayHit(origin_world, d, ob.bc, ob.br, tmax)) continue;
+    const OriginConst k = MakeOriginConst(ob, o);
+    if (!SphereMayHitK(k.oc, k.cc, d, tmax)) continue;
+    if (ob.is_blob) {
+      const BlobGeom& g = prep.blobs[ob.blob];
+      pk.resize(g.parts.size());
+      for (size_t p = 0; p < g.parts.size(); ++p) {
+        pk[p].oc = o - g.parts[p].bc;
+        pk[p].cc = Norm2(pk[p].oc) - g.parts[p].br * g.parts[p].br;
+      }
+    }
     Hit h;
-    if (IntersectObject(prep, ob, origin_world, d, kTMin, tmax, nullptr, 0, &march, &h)) {
+    if (IntersectObject<kFull>(prep, ob, k, pk.data(), o, d, kTMin, tmax, nullptr, 0, &march, &h)) {
       tmax = h.t;
       h.object = oi;
       best = h;
@@ -1233,8 +2002,9 @@ std::optional<RayHit> CastRay(const Scene& scene, const Vec3d& origin_world, con
   if (best.object < 0) return std::nullopt;
   RayHit out;
   out.t = best.t;
-  out.point = origin_world + best.t * d;
-  out.normal = best.normal.dot(d) > 0 ? Vec3d(-best.normal) : best.normal;
+  out.point = origin_world + best.t * ToEigen(d);
+  const Vec3d n = ToEigen(best.normal);
+  out.normal = Dot(best.normal, d) > 0 ? Vec3d(-n) : n;
   out.material = best.material;
   out.instance = prep.objects[best.object].instance;
   return out;
@@ -1242,14 +2012,14 @@ std::optional<RayHit> CastRay(const Scene& scene, const Vec3d& origin_world, con
 
 double BlobDistance(const SdfBlob& blob, const Vec3d& p_world, int* material) {
   if (blob.parts.empty()) return kInf;
-  const BlobGeom g = PrepareBlob(blob, nullptr);
+  const BlobGeom g = PrepareBlob(blob, Isometry3d::Identity(), nullptr);
   std::vector<int> ids(g.parts.size());
   for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<int>(i);
-  if (!material) return BlobField(g, ids.data(), static_cast<int>(ids.size()), p_world);
-  Vec3d grad;
+  const V3 p = ToV3(p_world);
+  if (!material) return BlobField(g, ids.data(), static_cast<int>(ids.size()), p);
+  V3 grad;
   int nearest = 0;
-  const double d =
-      BlobFieldGrad(g, ids.data(), static_cast<int>(ids.size()), p_world, &grad, &nearest);
+  const double d = BlobFieldGrad(g, ids.data(), static_cast<int>(ids.size()), p, &grad, &nearest);
   *material = g.parts[nearest].material;
   return d;
 }
@@ -1262,12 +2032,13 @@ Vec3f MaterialAlbedo(const Material& m, const Vec3d& p_world, const Vec3d& p_loc
     case Texture::kNone:
       return m.albedo;
     case Texture::kNoise: {
-      const double f = 1.0 + amp * (2.0 * Fbm2(p_world / scale) - 1.0);
+      const Vec3d q = p_world / scale;
+      const double f = 1.0 + amp * (2.0 * Fbm2(q.x(), q.y(), q.z()) - 1.0);
       return (m.albedo.cast<double>() * std::max(0.0, f)).cast<float>();
     }
     case Texture::kFolds: {
       const Vec3d q = p_local / scale;
-      const double wobble = 2.5 * ValueNoise(Vec3d(0.35 * q.x(), 0.5 * q.y(), 0.5 * q.z()));
+      const double wobble = 2.5 * ValueNoise(0.35 * q.x(), 0.5 * q.y(), 0.5 * q.z());
       const double s = 0.5 + 0.5 * std::sin(2.0 * M_PI * q.x() + wobble);
       const double stripe = s * s;  // narrow dark folds, wide flat cloth
       const double f = 1.0 - amp * stripe;
@@ -1278,19 +2049,20 @@ Vec3f MaterialAlbedo(const Material& m, const Vec3d& p_world, const Vec3d& p_loc
       FaceCoords(p_local, n_local, &u, &v);
       u /= scale;
       v /= scale;
-      const double fu = u - std::floor(u), fv = v - std::floor(v);
+      const double iu = FastFloor(u), iv = FastFloor(v);
+      const double fu = u - iu, fv = v - iv;
       constexpr double kGrout = 0.06;
       const double g = 0.5 * kGrout;
       if (fu < g || fu > 1.0 - g || fv < g || fv > 1.0 - g) return m.albedo2;
-      const double j = HashUnit(static_cast<int32_t>(std::floor(u)),
-                                static_cast<int32_t>(std::floor(v)), 7) - 0.5;
+      const double j = HashUnit(static_cast<int32_t>(iu), static_cast<int32_t>(iv), 7) -
+                       0.5;
       return (m.albedo.cast<double>() * std::max(0.0, 1.0 + amp * j)).cast<float>();
     }
     case Texture::kChecker: {
       double u, v;
       FaceCoords(p_local, n_local, &u, &v);
-      const int64_t parity =
-          static_cast<int64_t>(std::floor(u / scale)) + static_cast<int64_t>(std::floor(v / scale));
+      const int64_t parity = static_cast<int64_t>(FastFloor(u / scale)) +
+                             static_cast<int64_t>(FastFloor(v / scale));
       return (parity & 1) ? m.albedo2 : m.albedo;
     }
   }
