@@ -1,13 +1,217 @@
-// apps/gpos/cmd_simulate.cc: `gpos simulate ...` (filled in by the sim work).
+// apps/gpos/cmd_simulate.cc: `gpos simulate {scenario,dataset,preview}` and (until the full
+// positioning demo exists) `gpos demo`.
+#include <filesystem>
+#include <iostream>
+#include <opencv2/imgcodecs.hpp>
+
 #include "apps/gpos/commands.h"
+#include "gpos/core/progress.h"
+#include "gpos/io/recording.h"
+#include "gpos/sim/dataset.h"
+#include "gpos/sim/preview.h"
+#include "gpos/sim/scenario.h"
 
 namespace gpos::cli {
+namespace {
+
+struct DomainFlags {
+  std::string lighting = "random";
+  std::string gloves = "random";
+  double camera_height_m = 0.0;
+  std::string resolution = "640x480";
+};
+
+void AddDomainFlags(CLI::App* cmd, DomainFlags& d) {
+  cmd->add_option("--lighting", d.lighting, "normal|dim|dark|random")->capture_default_str();
+  cmd->add_option("--gloves", d.gloves, "none|white|blue|purple|black|green|random")->capture_default_str();
+  cmd->add_option("--camera-height", d.camera_height_m, "camera height above the floor in m (0 = random 2.0-3.0)")
+      ->capture_default_str();
+  cmd->add_option("--resolution", d.resolution, "frame size WxH")->capture_default_str();
+}
+
+StatusOr<sim::DomainOptions> ToDomain(const DomainFlags& f) {
+  sim::DomainOptions d;
+  d.lighting = f.lighting;
+  d.gloves = f.gloves;
+  d.camera_height_m = f.camera_height_m;
+  GPOS_ASSIGN_OR_RETURN(auto wh, sim::ParseResolution(f.resolution));
+  d.width_px = wh.first;
+  d.height_px = wh.second;
+  GPOS_RETURN_IF_ERROR(d.Validate());
+  return d;
+}
+
+}  // namespace
+
+// Renders a scenario into a gpos recording with truth.jsonl and scenario.json.
+Status WriteScenarioRecording(const std::string& name, uint64_t seed, const sim::DomainOptions& domain,
+                              const std::string& out, bool overwrite, int threads, bool quiet) {
+  GPOS_ASSIGN_OR_RETURN(sim::ScenarioPlayer player, sim::ScenarioPlayer::Create(name, seed, domain));
+  io::RecordingInfo info;
+  info.camera = player.base_spec().room.camera;
+  info.T_scanner_from_camera = player.base_spec().room.T_scanner_from_camera;
+  info.source = "sim:" + name + "?seed=" + std::to_string(seed);
+  info.has_truth = true;
+  GPOS_ASSIGN_OR_RETURN(auto writer, io::RecordingWriter::Create(out, info, overwrite));
+  std::optional<ProgressBar> bar;
+  if (!quiet) bar.emplace("scenario " + name, player.frame_count(), "frames");
+  for (int i = 0; i < player.frame_count(); ++i) {
+    sim::SimFrame f = player.Render(i, player.initial_table(), threads);
+    Json truth = f.truth.ToJson();
+    double t = i / player.fps();
+    if (player.ok_hold_s()) truth["in_ok_hold"] = t >= player.ok_hold_s()->first && t < player.ok_hold_s()->second;
+    GPOS_RETURN_IF_ERROR(writer->Append(f.frame, &truth));
+    if (bar) bar->Tick();
+  }
+  GPOS_RETURN_IF_ERROR(writer->Finish());
+  return WriteJsonFile(out + "/scenario.json", player.Describe());
+}
+
 void AddSimulateCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("simulate", "The scan-room digital twin: scenarios, datasets, previews");
-  cmd->callback([] { Fail(UnimplementedError("simulate: not built yet")); });
+  auto* sim = app.add_subcommand("simulate", "The scan-room digital twin: scenarios, datasets, previews");
+  sim->require_subcommand(1);
+  sim->footer(
+      "Examples:\n"
+      "  gpos simulate scenario --list\n"
+      "  gpos simulate scenario ok_hold --seed 3 --out runs/ok_hold\n"
+      "  gpos simulate dataset --task detect --count 2000 --seed 1 --out data/detect_train\n"
+      "  gpos simulate dataset --task benchmark --count 4000 --seed 7 --lighting dark --gloves random --out data/bench\n"
+      "  gpos simulate preview --seed 1 --out docs/images/twin_preview.png");
+
+  // --- scenario ---
+  {
+    auto* cmd = sim->add_subcommand("scenario", "Render a scripted scenario into a recording (frames + truth)");
+    static std::string name, out;
+    static uint64_t seed = 0;
+    static bool list = false, overwrite = false;
+    static int threads = 2;
+    static DomainFlags dom;
+    cmd->add_option("name", name, "scenario name (see --list)");
+    cmd->add_flag("--list", list, "list the scenarios and what each expects");
+    cmd->add_option("--seed", seed, "seed of the scene and its animation")->capture_default_str();
+    cmd->add_option("--out", out, "output recording folder");
+    cmd->add_option("--threads", threads, "render threads")->capture_default_str();
+    cmd->add_flag("--overwrite", overwrite, "replace an existing output folder");
+    AddDomainFlags(cmd, dom);
+    cmd->footer("Examples:\n  gpos simulate scenario --list\n  gpos simulate scenario ok_hold --seed 3 --out runs/ok_hold\n"
+                "  gpos simulate scenario patient_ok --seed 1 --lighting dim --out runs/patient_ok");
+    cmd->callback([] {
+      if (list) {
+        for (const auto& s : sim::ScenarioCatalog())
+          std::cout << s.name << "\n    " << s.description << "\n    expects: " << s.expected_outcome << ", "
+                    << s.expected_motions << " motion(s)" << (s.patient_originated ? ", patient-originated" : "")
+                    << "\n";
+        return;
+      }
+      if (name.empty()) return Fail(InvalidArgumentError("simulate scenario: give a scenario NAME (or --list)"));
+      if (out.empty()) return Fail(InvalidArgumentError("simulate scenario: --out DIR is required"));
+      auto d = ToDomain(dom);
+      if (!d.ok()) return Fail(d.status());
+      Status s = WriteScenarioRecording(name, seed, *d, out, overwrite, threads, false);
+      if (!s.ok()) return Fail(s);
+      std::cout << "wrote " << out << " (" << name << ", seed " << seed << ")\n";
+    });
+  }
+
+  // --- dataset ---
+  {
+    auto* cmd = sim->add_subcommand("dataset", "Generate a training or benchmark dataset");
+    static std::string task = "detect", out;
+    static sim::DatasetOptions o;
+    static DomainFlags dom;
+    cmd->add_option("--task", task, "detect|hands|benchmark")->capture_default_str();
+    cmd->add_option("--count", o.count, "frames (detect, benchmark) or crops (hands)")->capture_default_str();
+    cmd->add_option("--seed", o.seed, "dataset seed")->capture_default_str();
+    cmd->add_option("--out", out, "output folder (written as OUT.partial, renamed when complete)")->required();
+    cmd->add_option("--threads", o.threads, "worker threads (output is identical for any count)")->capture_default_str();
+    cmd->add_option("--crop-size", o.crop_size_px, "hands: crop side in px")->capture_default_str();
+    cmd->add_option("--crop-scale", o.crop_scale, "hands: crop side / max(box w, h)")->capture_default_str();
+    cmd->add_option("--ok-fraction", o.ok_fraction, "hands: maximum share of OK crops")->capture_default_str();
+    cmd->add_option("--okay-fraction", o.okay_fraction, "benchmark: share of okay frames")->capture_default_str();
+    cmd->add_flag("--overwrite", o.overwrite, "replace an existing output folder");
+    AddDomainFlags(cmd, dom);
+    cmd->footer("Examples:\n  gpos simulate dataset --task detect --count 2000 --seed 1 --out data/detect_train\n"
+                "  gpos simulate dataset --task hands --count 20000 --seed 2 --out data/hands_train\n"
+                "  gpos simulate dataset --task benchmark --count 4000 --seed 7 --lighting dark --out data/bench_dark");
+    cmd->callback([] {
+      auto t = sim::ParseDatasetTask(task);
+      if (!t.ok()) return Fail(t.status());
+      auto d = ToDomain(dom);
+      if (!d.ok()) return Fail(d.status());
+      o.task = *t;
+      o.out = out;
+      o.domain = *d;
+      auto stats = sim::WriteDataset(o);
+      if (!stats.ok()) return Fail(stats.status());
+      std::cout << "wrote " << out << ": " << stats->items << " " << (o.task == sim::DatasetTask::kHands ? "crops" : "frames")
+                << " from " << stats->frames << " frames, " << stats->hands << " hands (median " << stats->hand_size_px_median
+                << " px), " << stats->ok_items << (o.task == sim::DatasetTask::kHands ? " OK crops" : " okay frames")
+                << ", " << stats->seconds << " s (" << stats->frames / std::max(1e-9, stats->seconds) << " frames/s)\n";
+    });
+  }
+
+  // --- preview ---
+  {
+    auto* cmd = sim->add_subcommand("preview", "Contact sheet of twin frames with the truth drawn on");
+    static sim::PreviewOptions o;
+    static std::string out;
+    static DomainFlags dom;
+    cmd->add_option("--seed", o.seed, "seed")->capture_default_str();
+    cmd->add_option("--out", out, "output PNG")->required();
+    cmd->add_option("--count", o.count, "frames on the sheet")->capture_default_str();
+    cmd->add_option("--columns", o.columns, "tiles per row")->capture_default_str();
+    cmd->add_option("--threads", o.threads, "render threads")->capture_default_str();
+    AddDomainFlags(cmd, dom);
+    cmd->footer("Example:\n  gpos simulate preview --seed 1 --out docs/images/twin_preview.png");
+    cmd->callback([] {
+      auto d = ToDomain(dom);
+      if (!d.ok()) return Fail(d.status());
+      o.domain = *d;
+      auto sheet = sim::RenderPreviewSheet(o);
+      if (!sheet.ok()) return Fail(sheet.status());
+      std::filesystem::path p(out);
+      if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
+      const std::string tmp = out + ".tmp.png";
+      if (!cv::imwrite(tmp, *sheet) || std::rename(tmp.c_str(), out.c_str()) != 0)
+        return Fail(DataLossError(out + ": cannot write PNG"));
+      std::cout << "wrote " << out << " (" << sheet->cols << "x" << sheet->rows << ")\n";
+    });
+  }
 }
+
 void AddDemoCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("demo", "Run the demo");
-  cmd->callback([] { Fail(UnimplementedError("demo: not built yet")); });
+  auto* cmd = app.add_subcommand(
+      "demo", "Demo: render a digital-twin scenario into a recording and write a preview sheet");
+  static std::string scenario = "ok_hold", out = "runs/demo";
+  static uint64_t seed = 3;
+  cmd->add_option("--scenario", scenario, "scenario to render")->capture_default_str();
+  cmd->add_option("--seed", seed, "seed")->capture_default_str();
+  cmd->add_option("--out", out, "output folder")->capture_default_str();
+  cmd->footer("Example:\n  gpos demo --scenario patient_ok --seed 5");
+  cmd->callback([] {
+    std::filesystem::create_directories(out);
+    sim::DomainOptions d;
+    std::string rec = out + "/" + scenario;
+    Status s = WriteScenarioRecording(scenario, seed, d, rec, /*overwrite=*/true, 2, false);
+    if (!s.ok()) return Fail(s);
+    sim::PreviewOptions po;
+    po.seed = seed;
+    auto sheet = sim::RenderPreviewSheet(po);
+    if (!sheet.ok()) return Fail(sheet.status());
+    std::string png = out + "/preview.png";
+    if (!cv::imwrite(png, *sheet)) return Fail(DataLossError(png + ": cannot write PNG"));
+    auto player = sim::ScenarioPlayer::Create(scenario, seed, d);
+    std::cout << "scenario " << scenario << " (seed " << seed << "): " << player->info().description << "\n"
+              << "  expected: " << player->info().expected_outcome << ", " << player->info().expected_motions
+              << " motion(s)\n";
+    if (player->target_scanner_mm()) {
+      const Vec3d t = *player->target_scanner_mm();
+      std::cout << "  true target (ring centre, scanner frame): " << t.x() << ", " << t.y() << ", " << t.z() << " mm\n";
+    }
+    std::cout << "  recording: " << rec << " (" << player->frame_count() << " frames at " << player->fps() << " FPS)\n"
+              << "  preview:   " << png << "\n"
+              << "(the full positioning demo, with the pipeline and the simulated table, comes with the later issues)\n";
+  });
 }
+
 }  // namespace gpos::cli

@@ -4,6 +4,7 @@
 
 #include "apps/gpos/commands.h"
 #include "gpos/core/log.h"
+#include "gpos/sim/sim_source.h"
 
 namespace gpos::cli {
 
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
       "  gpos record --source sim:ok_hold --out runs/rec1\n"
       "Run 'gpos <command> --help' for each command's options.");
   app.parse_complete_callback([&] { gpos::SetLogLevel(log_level); });
+  gpos::sim::RegisterSimFrameSource();  // "sim:SCENARIO" for every command that opens a source
   gpos::cli::AddVersionCommand(app);
   gpos::cli::AddSimulateCommand(app);
   gpos::cli::AddRecordCommand(app);

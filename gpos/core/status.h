@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cassert>
+#include <cstdio>
 #include <cstdlib>
 #include <optional>
 #include <sstream>

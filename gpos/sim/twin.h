@@ -157,11 +157,12 @@ struct RoomLayout {
 };
 RoomLayout ComputeLayout(const SceneSpec& spec);
 
-// Wrist pose that puts the OK ring centre of a technician's hand at `ring_world` with the palm
-// facing down (the ring plane roughly parallel to the table, seen by the camera) rotated by
-// `yaw_rad` about the vertical and tilted by `tilt_rad`.
+// Wrist pose that puts the ring centre (core/hand.h RingCentre) of a hand at `ring_world`, with
+// the ring's normal pointing at `viewer_world` (the ceiling camera sees through the "O"), the
+// fingers as near as possible to the horizontal direction `yaw_rad` (0 = +z, pi/2 = +x), and the
+// hand tilted by `tilt_rad` about its fingers (foreshortening).
 Isometry3d OkWristPose(const HandShape& shape, const HandPose& pose, const Vec3d& ring_world,
-                       double yaw_rad, double tilt_rad);
+                       const Vec3d& viewer_world, double yaw_rad, double tilt_rad);
 
 // ---- ground truth ----------------------------------------------------------------------------
 
@@ -218,7 +219,8 @@ struct FrameTruth {
 
 struct SimFrame {
   Frame frame;                    // colour (CV_8UC3), depth (CV_16UC1 mm), id, timestamp, table
-  cv::Mat instance;               // CV_16UC1 instance ids (0 background)
+  cv::Mat instance;               // CV_16UC1 instance ids (0 background); a hand's id covers its forearm
+  cv::Mat depth_true_m;           // CV_32FC1 exact depth (z, metres) before the sensor model, 0 = none
   FrameTruth truth;
 };
 

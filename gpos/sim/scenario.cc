@@ -183,7 +183,8 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     for (Gesture g : seq) {
       Vec3d at = L.coil_centre_world + Vec3d(rng.Normal(0, 0.03), rng.Uniform(0.04, 0.2), rng.Normal(0, 0.05));
       HandPose pose = MakeGesturePose(g, h.shape, rng, 1.0);
-      Isometry3d W = OkWristPose(h.shape, pose, at, yaw + rng.Normal(0, 0.3), rng.Normal(0, 0.3));
+      Isometry3d W = OkWristPose(h.shape, pose, at, s.room.T_scanner_from_camera.translation(),
+                                 yaw + rng.Normal(0, 0.3), rng.Normal(0, 0.3));
       keys.push_back({t, g, W});
       keys.push_back({t + 1.2, g, W});
       t += 1.6;

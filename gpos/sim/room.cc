@@ -211,16 +211,13 @@ RoomLayout ComputeLayout(const SceneSpec& spec) {
 }
 
 Isometry3d OkWristPose(const HandShape& shape, const HandPose& pose, const Vec3d& ring_world,
-                       double yaw_rad, double tilt_rad) {
-  // Hand frame: +y wrist->fingers, +z out of the palm. Palm down: z = -world y. Fingers point
-  // horizontally along yaw (0 = +z), then the whole hand is tilted about its finger axis.
-  Vec3d y_dir(std::sin(yaw_rad), 0, std::cos(yaw_rad));
-  Vec3d z_dir(0, -1, 0);
-  Eigen::Matrix3d R;
-  R.col(1) = y_dir;
-  R.col(2) = z_dir;
-  R.col(0) = y_dir.cross(z_dir);
-  Eigen::Quaterniond q(Eigen::AngleAxisd(tilt_rad, y_dir) * R);
+                       const Vec3d& viewer_world, double yaw_rad, double tilt_rad) {
+  // The ring normal points at the viewer (the "O" is seen through), the fingers as close as
+  // possible to the horizontal direction `yaw_rad` (0 = +z), then tilted about the fingers.
+  Vec3d fingers_hint(std::sin(yaw_rad), 0, std::cos(yaw_rad));
+  Eigen::Quaterniond q = HandOrientationShowingRing(shape, pose, viewer_world - ring_world, fingers_hint);
+  Vec3d fingers = q * Vec3d::UnitY();
+  q = Eigen::Quaterniond(Eigen::AngleAxisd(tilt_rad, fingers)) * q;
   return WristPoseForRingAt(shape, pose, ring_world, q);
 }
 
@@ -412,8 +409,8 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
       // Fingers point from the technician over the table, +- 40 deg.
       Vec3d to_table = Vec3d(-side, 0, 0);
       double yaw = std::atan2(to_table.x(), to_table.z()) + rng.Normal(0, 25.0) * kDeg;
-      double tilt = rng.Normal(0, 12.0) * kDeg + (rng.Bernoulli(0.25) ? M_PI : 0.0);  // palm up 25%
-      hand.wrist_target = OkWristPose(hand.shape, hand.pose, ring, yaw, tilt);
+      double tilt = rng.Normal(0, 15.0) * kDeg;
+      hand.wrist_target = OkWristPose(hand.shape, hand.pose, ring, r.T_scanner_from_camera.translation(), yaw, tilt);
       s.ok_technician = (t == 0) ? 0 : s.ok_technician;
     } else if (tech.hands[reach].gesture != Gesture::kRelaxed || rng.Bernoulli(0.5)) {
       // A non-OK hand over the patient (adjusting the coil, pointing, gesturing).
@@ -423,7 +420,7 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
                             layout.table_max.z() - 0.05));
       double yaw = std::atan2(-side, 0.0) + rng.Normal(0, 40.0) * kDeg;
       double tilt = rng.Uniform(-M_PI, M_PI);
-      hand.wrist_target = OkWristPose(hand.shape, hand.pose, over, yaw, tilt);
+      hand.wrist_target = OkWristPose(hand.shape, hand.pose, over, r.T_scanner_from_camera.translation(), yaw, tilt);
     }
     s.technicians.push_back(tech);
   }

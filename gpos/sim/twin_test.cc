@@ -78,17 +78,30 @@ TEST_P(TruthTest, TruthIsConsistent) {
       ASSERT_TRUE(px.has_value());
       EXPECT_NEAR((*px - h.keypoints_px[k]).norm(), 0.0, 1e-6);
       // Boxes contain the visible landmarks.
-      if (h.keypoint_visible[k]) EXPECT_TRUE(h.box.Contains(h.keypoints_px[k], 1e-6)) << "keypoint " << k;
-      // Unoccluded depth at a visible landmark matches its z within the finger radius + noise.
-      int x = static_cast<int>(h.keypoints_px[k].x()), y = static_cast<int>(h.keypoints_px[k].y());
-      if (h.keypoint_visible[k] && f.instance.at<uint16_t>(y, x) == h.instance) {
-        uint16_t d = f.frame.depth.at<uint16_t>(y, x);
-        if (d == 0) continue;  // a hole is a valid sensor outcome
-        double z_mm = h.keypoints_cam_m[k].z() * 1000.0;
-        double sigma = sigma1m * (z_mm / 1000.0) * (z_mm / 1000.0);
-        EXPECT_NEAR(d, z_mm, 16.0 + 4 * sigma) << "keypoint " << k << " of hand " << h.instance;
-        ++checked_depth;
+      if (h.keypoint_visible[k]) {
+        EXPECT_TRUE(h.box.Contains(h.keypoints_px[k], 1e-6)) << "keypoint " << k;
       }
+      // Unoccluded depth at a visible landmark: the exact depth there is the finger's own surface
+      // (between the joint centre and one finger radius + 8 mm in front of it), and away from
+      // depth edges the sensor reads it within its noise model.
+      int x = static_cast<int>(std::lround(h.keypoints_px[k].x())), y = static_cast<int>(std::lround(h.keypoints_px[k].y()));
+      if (!h.keypoint_visible[k]) continue;
+      double z_mm = h.keypoints_cam_m[k].z() * 1000.0;
+      double true_mm = f.depth_true_m.at<float>(y, x) * 1000.0;
+      // Tip keypoints lie on the fingertip surface, so their ray may pass just beside the tip.
+      const bool tip = k == kThumbTip || k == kIndexTip || k == kMiddleTip || k == kRingTip || k == kLittleTip;
+      if (!tip) {
+        EXPECT_LE(true_mm, z_mm + 0.5) << "keypoint " << k;
+      }
+      EXPECT_GE(true_mm, z_mm - 30.0) << "keypoint " << k;
+      if (x < 1 || y < 1 || x + 1 >= f.depth_true_m.cols || y + 1 >= f.depth_true_m.rows) continue;
+      double lo, hi;
+      cv::minMaxLoc(f.depth_true_m(cv::Rect(x - 1, y - 1, 3, 3)), &lo, &hi);
+      uint16_t d = f.frame.depth.at<uint16_t>(y, x);
+      if (hi - lo > 0.01 || d == 0) continue;  // depth edge (flying pixels) or a hole
+      double sigma = sigma1m * (true_mm / 1000.0) * (true_mm / 1000.0);
+      EXPECT_NEAR(d, true_mm, 4 * sigma + 1.0) << "keypoint " << k << " of hand " << h.instance;
+      ++checked_depth;
     }
     // The angle follows the wrist -> middle MCP convention.
     EXPECT_NEAR(h.angle_deg, HandAngleDeg(h.keypoints_px[kWrist], h.keypoints_px[kMiddleMcp]), 1e-9);
@@ -112,12 +125,16 @@ TEST_P(TruthTest, TruthIsConsistent) {
   }
   // Patients are bodies on the bed by the rule, in the truth.
   for (const BodyTruth& b : f.truth.bodies)
-    if (b.role == Role::kPatient) EXPECT_TRUE(b.rule_patient) << "patient overlap " << b.bed_overlap;
+    if (b.role == Role::kPatient) {
+      EXPECT_TRUE(b.rule_patient) << "patient overlap " << b.bed_overlap;
+    }
   if (intent.technician_ok) {
     EXPECT_TRUE(f.truth.okay);
     ASSERT_TRUE(f.truth.center_px.has_value());
   }
-  (void)checked_depth;
+  if (!f.truth.hands.empty()) {
+    EXPECT_GT(checked_depth, 0);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, TruthTest, ::testing::Range(0, 8));

@@ -202,9 +202,12 @@ Isometry3d PatientOkWrist(const SceneSpec& spec, int side) {
   RoomLayout L = ComputeLayout(spec);
   Vec3d pelvis = L.world_from_pelvis.translation();
   double s = p.shape.height_m / 1.75;
-  Vec3d ring(side == 0 ? 0.12 : -0.12, L.table_max.y() + 0.40, pelvis.z() + 0.35 * s);
+  // The patient frame's +x is the patient's right (supine, head toward +z): the left hand rises
+  // on the -x side.
+  Vec3d ring(side == 0 ? -0.12 : 0.12, L.table_max.y() + 0.40, pelvis.z() + 0.35 * s);
   double yaw = side == 0 ? 0.3 : -0.3;
-  return OkWristPose(p.hands[side].shape, p.hands[side].pose, ring, yaw, M_PI);  // palm up
+  return OkWristPose(p.hands[side].shape, p.hands[side].pose, ring, spec.room.T_scanner_from_camera.translation(),
+                     yaw, 0.0);
 }
 
 BuiltScene BuildScene(const SceneSpec& spec) {
@@ -217,17 +220,20 @@ BuiltScene BuildScene(const SceneSpec& spec) {
     const PersonSpec& p = spec.patient;
     BodyMaterials m = MakeBodyMaterials(out.scene, p.look, "patient");
     std::array<HandPose, 2> poses = {p.hands[0].pose, p.hands[1].pose};
-    std::array<HandShape, 2> shapes = {p.hands[0].shape, p.hands[1].shape};
-    std::array<std::optional<Isometry3d>, 2> wrists = {p.hands[0].wrist_target, p.hands[1].wrist_target};
-    // A patient's OK hand is raised over the chest with the ring toward the camera.
-    for (int side = 0; side < 2; ++side)
-      if (p.hands[side].gesture == Gesture::kOk && !wrists[side]) wrists[side] = PatientOkWrist(spec, side);
+    BodyShape shape = p.shape;
+    shape.hand = p.hands[1].shape;
+    PatientOptions opt;
+    for (int side = 0; side < 2; ++side) {
+      opt.wrist_world[side] = p.hands[side].wrist_target;
+      // A patient's OK hand is raised over the chest with the ring toward the camera.
+      if (p.hands[side].gesture == Gesture::kOk && !opt.wrist_world[side]) opt.wrist_world[side] = PatientOkWrist(spec, side);
+    }
     BuiltPerson bp;
     bp.role = Role::kPatient;
     bp.person = -1;
     bp.gestures = {p.hands[0].gesture, p.hands[1].gesture};
-    bp.build = BuildPatient(out.scene, p.shape, out.layout.world_from_pelvis, p.arms, shapes, poses, wrists, m,
-                            BodyInstance(-1), {HandInstance(-1, 0), HandInstance(-1, 1)}, geometry_rng);
+    bp.build = BuildPatient(out.scene, shape, out.layout.world_from_pelvis, p.arms, poses, m, BodyInstance(-1),
+                            {HandInstance(-1, 0), HandInstance(-1, 1)}, geometry_rng, opt);
     out.people.push_back(std::move(bp));
   }
   // Technicians.
@@ -235,14 +241,15 @@ BuiltScene BuildScene(const SceneSpec& spec) {
     const PersonSpec& p = spec.technicians[t];
     BodyMaterials m = MakeBodyMaterials(out.scene, p.look, "tech" + std::to_string(t));
     std::array<HandPose, 2> poses = {p.hands[0].pose, p.hands[1].pose};
-    std::array<HandShape, 2> shapes = {p.hands[0].shape, p.hands[1].shape};
     std::array<std::optional<Isometry3d>, 2> wrists = {p.hands[0].wrist_target, p.hands[1].wrist_target};
+    BodyShape shape = p.shape;
+    shape.hand = p.hands[1].shape;
     int ti = static_cast<int>(t);
     BuiltPerson bp;
     bp.role = Role::kTechnician;
     bp.person = ti;
     bp.gestures = {p.hands[0].gesture, p.hands[1].gesture};
-    bp.build = BuildTechnician(out.scene, p.shape, p.feet, p.yaw_rad, wrists, shapes, poses, m, BodyInstance(ti),
+    bp.build = BuildTechnician(out.scene, shape, p.feet, p.yaw_rad, wrists, poses, m, BodyInstance(ti),
                                {HandInstance(ti, 0), HandInstance(ti, 1)}, geometry_rng);
     out.people.push_back(std::move(bp));
   }

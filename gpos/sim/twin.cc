@@ -116,6 +116,7 @@ SimFrame RenderSimFrame(const SceneSpec& spec, FrameId id, Timestamp t, Rng& sen
   out.frame.color = SimulateColorSensor(rr.radiance, co, sensor_rng);
   out.frame.depth = SimulateDepthSensor(rr, room.depth_sensor, sensor_rng);
   out.instance = rr.instance;
+  out.depth_true_m = rr.depth_m;
 
   FrameTruth& tr = out.truth;
   tr.id = id;
@@ -138,12 +139,14 @@ SimFrame RenderSimFrame(const SceneSpec& spec, FrameId id, Timestamp t, Rng& sen
     tr.bed_box = BoundingBox(pts).ClippedTo(cam.width_px, cam.height_px);
   }
 
-  auto visible_at = [&](const Vec2d& px, const Vec3d& p_cam, int instance) {
-    int x = static_cast<int>(std::floor(px.x())), y = static_cast<int>(std::floor(px.y()));
+  // A joint is visible when no surface lies more than (its finger radius + 8 mm) in front of the
+  // joint centre along the pixel's ray: the finger's own surface is allowed, anything else
+  // (another finger, the forearm, another hand, a body) occludes it.
+  auto visible_at = [&](const Vec2d& px, const Vec3d& p_cam, double radius_m) {
+    int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
     if (x < 0 || y < 0 || x >= cam.width_px || y >= cam.height_px) return false;
-    if (rr.instance.at<uint16_t>(y, x) == instance) return true;
     float d = rr.depth_m.at<float>(y, x);
-    return d <= 0.0f || d >= p_cam.z() - 0.012;  // nothing more than 12 mm in front of the joint
+    return d <= 0.0f || d >= p_cam.z() - radius_m - 0.008;
   };
 
   for (const BuiltPerson& bp : built.people) {
@@ -180,7 +183,7 @@ SimFrame RenderSimFrame(const SceneSpec& spec, FrameId id, Timestamp t, Rng& sen
         }
         h.keypoints_px[k] = *px;
         h.keypoint_in_image[k] = cam.Contains(*px);
-        h.keypoint_visible[k] = h.keypoint_in_image[k] && visible_at(*px, pc, h.instance);
+        h.keypoint_visible[k] = h.keypoint_in_image[k] && visible_at(*px, pc, hb->keypoint_radius_m[k]);
         n_visible += h.keypoint_visible[k];
         // Finger surface margin around each joint (about one finger radius).
         double r_px = cam.fx * 0.009 / pc.z();
