@@ -2,6 +2,7 @@
 #include "gpos/sim/preview.h"
 
 #include <opencv2/imgproc.hpp>
+#include <algorithm>
 #include <atomic>
 #include <thread>
 
@@ -66,8 +67,15 @@ cv::Mat PreviewTile(const SimFrame& f) {
   depth_small.copyTo(tile(cv::Rect(W, 0, side, H / 2)));
   // Zooms of the first two hands (raw pixels, 3x, nearest neighbour: what a network sees).
   int zoom = side / 2;
-  for (size_t i = 0; i < std::min<size_t>(2, f.truth.hands.size()); ++i) {
-    const HandTruth& h = f.truth.hands[i];
+  // Technician hands first, OK-like ones before the others, then patient hands.
+  std::vector<const HandTruth*> order;
+  for (const HandTruth& h : f.truth.hands) order.push_back(&h);
+  std::stable_sort(order.begin(), order.end(), [](const HandTruth* a, const HandTruth* b) {
+    auto rank = [](const HandTruth* h) { return (h->role == Role::kTechnician ? 0 : 2) + (h->ring_center_px ? 0 : 1); };
+    return rank(a) < rank(b);
+  });
+  for (size_t i = 0; i < std::min<size_t>(2, order.size()); ++i) {
+    const HandTruth& h = *order[i];
     int src = zoom / 3;
     Vec2d c = h.box.center();
     cv::Rect r(static_cast<int>(c.x()) - src / 2, static_cast<int>(c.y()) - src / 2, src, src);

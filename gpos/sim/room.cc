@@ -230,7 +230,7 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
   switch (r.lighting) {
     case Lighting::kNormal: r.light_level = rng.Uniform(0.7, 1.4); break;
     case Lighting::kDim: r.light_level = rng.Uniform(0.15, 0.35); break;
-    case Lighting::kDark: r.light_level = rng.Uniform(0.02, 0.07); break;
+    case Lighting::kDark: r.light_level = rng.Uniform(0.01, 0.04); break;
   }
   r.glove = ParseGloveOrRandom(dom.gloves, rng);
 
@@ -250,7 +250,7 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
   static const Vec3f kCoil[] = {Srgb(0.85, 0.85, 0.87), Srgb(0.55, 0.57, 0.60), Srgb(0.30, 0.32, 0.36),
                                 Srgb(0.55, 0.65, 0.80), Srgb(0.92, 0.92, 0.90)};
   r.coil_color = kCoil[rng.UniformInt(0, 4)];
-  r.bore_light = static_cast<float>(rng.Uniform(0.2, 1.0));
+  r.bore_light = static_cast<float>(rng.Uniform(0.2, 1.0) * (r.lighting == Lighting::kDark ? 0.3 : 1.0));
 
   // --- camera: over the table, looking down, table along the image x axis, bore on the right ---
   r.camera_height_m = dom.camera_height_m > 0 ? dom.camera_height_m : rng.Uniform(2.0, 3.0);

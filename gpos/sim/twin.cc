@@ -10,10 +10,14 @@
 namespace gpos::sim {
 namespace {
 
-// Auto-exposure as a real camera does it: exposure up to its limit (frame time), then analog gain
-// up to its limit; past both the picture stays dark. Targets a mean linear level of 0.18.
+// Auto-exposure as a real camera does it: centre-weighted metering (the middle half of the
+// frame, where the table is), exposure up to its limit (the frame time), then analog gain up to
+// its limit; past both the picture stays dark. Targets a mean linear level of 0.18. With the
+// twin's lights a normal room needs about 0.6 of the exposure limit, a dim one 2-3x the limit
+// (gain, noise) and a dark one 10-30x (dark and noisy even at full gain).
 void AutoExpose(const cv::Mat& radiance, ColorSensorOptions& o) {
-  cv::Scalar mean = cv::mean(radiance);
+  cv::Rect centre(radiance.cols / 4, radiance.rows / 4, radiance.cols / 2, radiance.rows / 2);
+  cv::Scalar mean = cv::mean(radiance(centre));
   double level = (mean[0] * 0.114 + mean[1] * 0.587 + mean[2] * 0.299);
   constexpr double kTarget = 0.18, kMaxExposure = 0.9, kMaxGain = 4.0;
   double needed = kTarget / std::max(level, 1e-6);
