@@ -1,6 +1,9 @@
 // apps/gpos/cmd_simulate.cc: `gpos simulate {scenario,dataset,preview}` and (until the full
 // positioning demo exists) `gpos demo`.
+#include <algorithm>
+#include <atomic>
 #include <filesystem>
+#include <thread>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 
@@ -55,13 +58,28 @@ Status WriteScenarioRecording(const std::string& name, uint64_t seed, const sim:
   GPOS_ASSIGN_OR_RETURN(auto writer, io::RecordingWriter::Create(out, info, overwrite));
   std::optional<ProgressBar> bar;
   if (!quiet) bar.emplace("scenario " + name, player.frame_count(), "frames");
-  for (int i = 0; i < player.frame_count(); ++i) {
-    sim::SimFrame f = player.Render(i, player.initial_table(), threads);
-    Json truth = f.truth.ToJson();
-    double t = i / player.fps();
-    if (player.ok_hold_s()) truth["in_ok_hold"] = t >= player.ok_hold_s()->first && t < player.ok_hold_s()->second;
-    GPOS_RETURN_IF_ERROR(writer->Append(f.frame, &truth));
-    if (bar) bar->Tick();
+  // Frames are independent renders: make them on `threads` threads in chunks, append in order.
+  const int n = player.frame_count();
+  const int chunk = 4 * std::max(1, threads);
+  for (int first = 0; first < n; first += chunk) {
+    const int count = std::min(chunk, n - first);
+    std::vector<sim::SimFrame> frames(count);
+    std::atomic<int> next{0};
+    auto worker = [&] {
+      for (int k = next++; k < count; k = next++) frames[k] = player.Render(first + k, player.initial_table(), 1);
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+    for (int k = 0; k < count; ++k) {
+      const int i = first + k;
+      Json truth = frames[k].truth.ToJson();
+      const double t = i / player.fps();
+      if (player.ok_hold_s()) truth["in_ok_hold"] = t >= player.ok_hold_s()->first && t < player.ok_hold_s()->second;
+      GPOS_RETURN_IF_ERROR(writer->Append(frames[k].frame, &truth));
+      if (bar) bar->Tick();
+    }
   }
   GPOS_RETURN_IF_ERROR(writer->Finish());
   return WriteJsonFile(out + "/scenario.json", player.Describe());
@@ -171,9 +189,11 @@ void AddSimulateCommand(CLI::App& app) {
       if (!sheet.ok()) return Fail(sheet.status());
       std::filesystem::path p(out);
       if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
-      const std::string tmp = out + ".tmp.png";
+      // Write next to the target with the same extension (it picks the encoder), then rename.
+      const std::string ext = p.has_extension() ? p.extension().string() : std::string(".png");
+      const std::string tmp = (p.parent_path() / ("." + p.stem().string() + ".tmp" + ext)).string();
       if (!cv::imwrite(tmp, *sheet) || std::rename(tmp.c_str(), out.c_str()) != 0)
-        return Fail(DataLossError(out + ": cannot write PNG"));
+        return Fail(DataLossError(out + ": cannot write the image (is the extension .png or .jpg?)"));
       std::cout << "wrote " << out << " (" << sheet->cols << "x" << sheet->rows << ")\n";
     });
   }
