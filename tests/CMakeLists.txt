@@ -1,1 +1,7 @@
-# integration and e2e tests
+# Cross-component tests: the twin's data sets read back by the data loaders, scenario recordings
+# read back by io, and the gpos command line as a user runs it.
+gpos_add_test(twin_dataset_integration_test SRCS integration/twin_dataset_integration_test.cc
+  DEPS gpos_sim gpos_data gpos_io LABELS integration TIMEOUT 600)
+gpos_add_test(cli_integration_test SRCS integration/cli_integration_test.cc
+  DEPS gpos_core LABELS integration TIMEOUT 600)
+add_dependencies(cli_integration_test gpos)

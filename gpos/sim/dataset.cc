@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -171,8 +172,11 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
   fs::path dir;
   GPOS_RETURN_IF_ERROR(PrepareOut(o, dir));
   DatasetStats stats;
-  ProgressBar bar(std::string("simulate ") + DatasetTaskName(o.task), o.count,
-                  o.task == DatasetTask::kHands ? "crops" : "frames");
+  const auto start = std::chrono::steady_clock::now();
+  std::optional<ProgressBar> bar;
+  if (!o.quiet)
+    bar.emplace(std::string("simulate ") + DatasetTaskName(o.task), o.count,
+                o.task == DatasetTask::kHands ? "crops" : "frames");
   std::vector<double> sizes;
   // The benchmark uses one camera model (intrinsics) for all its rooms, as a product would;
   // each room has its own pose (T_scanner_camera per frame in labels.jsonl).
@@ -257,7 +261,7 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
         }
         stats.frames++;
         stats.items++;
-        bar.Tick();
+        if (bar) bar->Tick();
         return OkStatus();
       }));
     }
@@ -328,7 +332,7 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
           ++written;
           ok_written += h.is_ok;
           stats.hands++;
-          bar.Tick();
+          if (bar) bar->Tick();
         }
         return OkStatus();
       }));
@@ -338,8 +342,8 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
     stats.items = written;
     stats.ok_items = ok_written;
   }
-  bar.Done();
-  stats.seconds = bar.elapsed_s();
+  if (bar) bar->Done();
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   stats.hand_size_px_median = Median(sizes);
   Json meta = {{"format", "gpos-sim-dataset"}, {"version", 1}, {"task", DatasetTaskName(o.task)},
                {"seed", o.seed}, {"count", o.count}, {"domain", DomainJson(o)},

@@ -1,0 +1,106 @@
+// The gpos command line as a user runs it: help, version, the simulate commands, and bad input
+// (clear message, exit code 2, nothing left that looks complete).
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "gpos/testing/status_matchers.h"
+
+namespace {
+namespace fs = std::filesystem;
+using ::gpos::testing::TempDir;
+using ::testing::HasSubstr;
+
+struct CliRun {
+  int code;
+  std::string out;
+};
+
+CliRun Gpos(const std::string& args) {
+  const char* bin = std::getenv("GPOS_BIN");
+  std::string cmd = std::string(bin ? bin : "bin/gpos") + " " + args + " 2>&1";
+  CliRun r{-1, ""};
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+  int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+TEST(CliTest, HelpShowsEveryCommandWithExamples) {
+  CliRun r = Gpos("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* c : {"simulate", "record", "version", "demo", "Examples"}) EXPECT_THAT(r.out, HasSubstr(c));
+  for (const char* sub : {"simulate scenario", "simulate dataset", "simulate preview", "record", "demo"}) {
+    CliRun h = Gpos(std::string(sub) + " --help");
+    EXPECT_EQ(h.code, 0) << sub;
+    EXPECT_THAT(h.out, HasSubstr("Example")) << sub;
+  }
+  CliRun d = Gpos("simulate dataset --help");
+  EXPECT_THAT(d.out, HasSubstr("--lighting"));
+  EXPECT_THAT(d.out, HasSubstr("=random"));  // defaults are shown
+  EXPECT_THAT(d.out, HasSubstr("--camera-height"));
+}
+
+TEST(CliTest, Version) {
+  CliRun r = Gpos("version");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("gpos "));
+}
+
+TEST(CliTest, ScenarioListNamesEveryScenarioWithItsExpectation) {
+  CliRun r = Gpos("simulate scenario --list");
+  EXPECT_EQ(r.code, 0);
+  for (const char* s : {"ok_hold", "ok_short", "patient_ok", "coil_adjust", "two_technicians", "two_ok",
+                        "almost_ok", "partial_occlusion", "dark_room", "idle"})
+    EXPECT_THAT(r.out, HasSubstr(s));
+  EXPECT_THAT(r.out, HasSubstr("expects: move, 1 motion"));
+}
+
+TEST(CliTest, BadInputGivesAClearErrorAndNoOutput) {
+  TempDir dir;
+  CliRun r = Gpos("simulate dataset --task segment --count 2 --out " + dir.str() + "/x");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.out, HasSubstr("--task must be detect|hands|benchmark"));
+  r = Gpos("simulate dataset --task detect --lighting twilight --count 2 --out " + dir.str() + "/x");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.out, HasSubstr("--lighting"));
+  r = Gpos("simulate dataset --task detect --resolution 640by480 --count 2 --out " + dir.str() + "/x");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.out, HasSubstr("640x480"));
+  r = Gpos("simulate scenario no_such --out " + dir.str() + "/y");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.out, HasSubstr("unknown scenario"));
+  EXPECT_FALSE(fs::exists(dir.path() / "x"));
+  EXPECT_FALSE(fs::exists(dir.path() / "y"));
+}
+
+TEST(CliTest, DatasetRefusesToOverwriteWithoutTheFlag) {
+  TempDir dir;
+  std::string out = dir.str() + "/bench";
+  CliRun r = Gpos("simulate dataset --task benchmark --count 2 --seed 3 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("frames/s"));
+  EXPECT_TRUE(fs::exists(out + "/labels.jsonl"));
+  EXPECT_TRUE(fs::exists(out + "/camera.json"));
+  r = Gpos("simulate dataset --task benchmark --count 2 --seed 3 --out " + out);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.out, HasSubstr("--overwrite"));
+  r = Gpos("simulate dataset --task benchmark --count 2 --seed 3 --overwrite --out " + out);
+  EXPECT_EQ(r.code, 0) << r.out;
+}
+
+TEST(CliTest, PreviewWritesAnImage) {
+  TempDir dir;
+  CliRun r = Gpos("simulate preview --seed 2 --count 2 --out " + dir.str() + "/p.png");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_GT(fs::file_size(dir.path() / "p.png"), 10000u);
+  r = Gpos("simulate preview --seed 2 --count 0 --out " + dir.str() + "/q.png");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_FALSE(fs::exists(dir.path() / "q.png"));
+}
+
+}  // namespace
