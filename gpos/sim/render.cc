@@ -961,9 +961,43 @@ double ObjectDistanceLowerBound(const Prepared& prep, const Object& ob, const V3
   return d;
 }
 
+// Squared distance between the segments p0 -> p1 and q0 -> q1 (Ericson, Real-Time Collision
+// Detection 5.1.9).
+double SegmentSegmentDistance2(const V3& p0, const V3& p1, const V3& q0, const V3& q1) {
+  const V3 d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = Norm2(d1), e = Norm2(d2), f = Dot(d2, r);
+  double s = 0, t = 0;
+  if (a <= 1e-24 && e <= 1e-24) return Norm2(r);
+  if (a <= 1e-24) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = Dot(d1, r);
+    if (e <= 1e-24) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = Dot(d1, d2);
+      const double denom = a * e - b * b;
+      s = denom > 1e-24 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return Norm2(p0 + s * d1 - (q0 + t * d2));
+}
+
 // Can the capsule (segment s0 -> s1, radius rho) touch the object?
 bool CapsuleMayTouch(const Object& ob, const V3& s0, const V3& s1, double rho) {
   if (SegmentDistance(ob.bc, s0, s1) > ob.br + rho) return false;
+  if (!ob.is_blob && ob.type == PrimitiveType::kCapsule) {
+    const double r = ob.r + rho;
+    return SegmentSegmentDistance2(s0, s1, ob.a, ob.b) <= r * r;
+  }
   if (ob.has_obb) {
     // Segment vs the box grown by rho (which contains the box's rho-neighbourhood).
     const V3 a = ob.frame.PointToLocal(s0);
@@ -984,6 +1018,24 @@ bool CapsuleMayTouch(const Object& ob, const V3& s0, const V3& s1, double rho) {
   }
   return true;
 }
+
+// The capsule apex -> m of radius rho, set up for many cheap bounding-sphere rejections.
+struct ConeQuick {
+  V3 apex, axis;
+  double inv_len2 = 0, rho = 0;
+  ConeQuick(const V3& apex_in, const V3& m, double rho_in)
+      : apex(apex_in), axis(m - apex_in), rho(rho_in) {
+    const double l2 = Norm2(axis);
+    inv_len2 = l2 > 0 ? 1.0 / l2 : 0.0;
+  }
+  // True when the sphere (c, r) is certainly outside the capsule (hence the cone).
+  bool Rejects(const V3& c, double r) const {
+    const V3 w = c - apex;
+    const double t = std::clamp(Dot(w, axis) * inv_len2, 0.0, 1.0);
+    const double rr = r + rho;
+    return Norm2(w - t * axis) > rr * rr;
+  }
+};
 
 // Can the cone with apex `apex` around the sphere (m, rho) (the hull of every segment from the
 // apex into the sphere) touch the object? The capsule apex -> m of radius rho contains it; when
@@ -1069,6 +1121,9 @@ struct FObj {
   float ba[3] = {0, 0, 0};                   // capsule b - a
   float baba = 0;                            // capsule |b - a|^2
   float r2 = 0;                              // capsule radius^2
+  float c[3] = {0, 0, 0};                    // frame origin (sphere centre, capsule end a)
+  float inv_r = 0;                           // sphere 1 / radius
+  float hole_r = 0;                          // gantry bore radius
 };
 
 // Float constants of one object for rays from one origin.
@@ -1117,7 +1172,8 @@ void KernelSphere(int n, RaySoA r, const FConst& k, float tmin, float* t) {
 }
 
 void KernelEllipsoid(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t) {
-  const float* m = f.m;
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
   const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2], c = k.olc;
   for (int i = 0; i < n; ++i) {
     const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
@@ -1135,7 +1191,8 @@ void KernelEllipsoid(int n, RaySoA r, const FObj& f, const FConst& k, float tmin
 }
 
 void KernelBox(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t) {
-  const float* m = f.m;
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
   const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2];
   const float hx = f.half[0], hy = f.half[1], hz = f.half[2];
   for (int i = 0; i < n; ++i) {
@@ -1156,7 +1213,8 @@ void KernelBox(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, floa
 // The slab interval [t0, t1] of the box (t0 > t1 when missed).
 void KernelBoxInterval(int n, RaySoA r, const FObj& f, const FConst& k, float* __restrict t0,
                        float* __restrict t1) {
-  const float* m = f.m;
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
   const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2];
   const float hx = f.half[0], hy = f.half[1], hz = f.half[2];
   for (int i = 0; i < n; ++i) {
@@ -1173,7 +1231,8 @@ void KernelBoxInterval(int n, RaySoA r, const FObj& f, const FConst& k, float* _
 }
 
 void KernelCylinder(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t) {
-  const float* m = f.m;
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
   const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2], c = k.olc, h = f.half[2];
   for (int i = 0; i < n; ++i) {
     const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
@@ -1231,7 +1290,8 @@ void KernelCapsule(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, 
 // box. Three simple loops (GCC does not if-convert the fused one); `c0`/`c1` are scratch.
 void KernelGantry(int n, RaySoA r, const FObj& f, const FConst& k, float tmin, float* t,
                   float* __restrict c0, float* __restrict c1) {
-  const float* m = f.m;
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
   const float ox = k.ol[0], oy = k.ol[1], c = k.olc;
   for (int i = 0; i < n; ++i) {  // the bore interval, empty (+inf, -inf) when missed
     const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
@@ -1302,7 +1362,8 @@ void SegmentSphere(int n, RaySoA r, const float* __restrict dist, const FConst& 
 
 void SegmentEllipsoid(int n, RaySoA r, const float* __restrict dist, const FObj& f,
                       const FConst& k, float* t) {
-  const float* m = f.m;
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
   const float ox = k.ol[0], oy = k.ol[1], oz = k.ol[2], c = k.olc;
   for (int i = 0; i < n; ++i) {
     const float lx = m[0] * r.dx[i] + m[1] * r.dy[i] + m[2] * r.dz[i];
@@ -1380,6 +1441,240 @@ void UpdateOccluded(int n, const float* __restrict t, const float* __restrict di
   }
 }
 
+// log2(x) for x > 0 (atanh series on the mantissa; ~1e-6 absolute).
+inline float FastLog2(float x) {
+  uint32_t u;
+  std::memcpy(&u, &x, sizeof(u));
+  const float e = static_cast<float>(static_cast<int32_t>(u >> 23) - 127);
+  u = (u & 0x007FFFFFu) | 0x3F800000u;
+  float m;
+  std::memcpy(&m, &u, sizeof(m));
+  const float z = (m - 1.0f) / (m + 1.0f), z2 = z * z;
+  const float ln =
+      2.0f * z * (1.0f + z2 * (1.0f / 3 + z2 * (1.0f / 5 + z2 * (1.0f / 7 + z2 * (1.0f / 9)))));
+  return e + ln * 1.44269504f;
+}
+
+// 2^y for y <= 0 (Taylor series on the fraction; ~2e-6 relative), flushed to 2^-125 below.
+inline float FastExp2(float y) {
+  y = MaxF(y, -125.0f);
+  const int32_t ti = static_cast<int32_t>(y);
+  const int32_t i = ti - (y < static_cast<float>(ti) ? 1 : 0);
+  const float t = (y - static_cast<float>(i)) * 0.69314718f;
+  const float p =
+      1.0f +
+      t * (1.0f + t * (0.5f + t * (1.0f / 6 + t * (1.0f / 24 + t * (1.0f / 120 + t / 720)))));
+  uint32_t u;
+  std::memcpy(&u, &p, sizeof(u));
+  u += static_cast<uint32_t>(i) << 23;
+  float r;
+  std::memcpy(&r, &u, sizeof(r));
+  return r;
+}
+
+// Per-tile shading inputs and accumulators, one float per pixel (structure of arrays).
+struct ShadeSoA {
+  alignas(16) float px[kTilePixels], py[kTilePixels], pz[kTilePixels];  // point, camera frame
+  alignas(16) float nx[kTilePixels], ny[kTilePixels], nz[kTilePixels];  // normal facing the camera
+  alignas(16) float vx[kTilePixels], vy[kTilePixels], vz[kTilePixels];  // towards the camera
+  alignas(16) float wrap[kTilePixels], inv_wrap[kTilePixels];           // subsurface wrap
+  alignas(16) float ks[kTilePixels], kn[kTilePixels], kcut[kTilePixels];  // specular
+  alignas(16) float ir[kTilePixels], ig[kTilePixels], ib[kTilePixels];  // irradiance
+  alignas(16) float sr[kTilePixels], sg[kTilePixels], sb[kTilePixels];  // specular radiance
+  alignas(16) float ndl[kTilePixels], vis[kTilePixels];                 // current light
+  int need[kTilePixels];  // current light: the surface faces it (within the wrap band)
+};
+
+// n.L of every pixel for the light at (lx, ly, lz), and whether it needs a shadow ray.
+void LightFacing(int n, ShadeSoA* a, const int* __restrict valid, float lx, float ly, float lz) {
+  for (int i = 0; i < n; ++i) {
+    const float dx = lx - a->px[i], dy = ly - a->py[i], dz = lz - a->pz[i];
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    const float ndl = (a->nx[i] * dx + a->ny[i] * dy + a->nz[i] * dz) / FastSqrt(d2 + 1e-30f);
+    a->ndl[i] = ndl;
+    a->need[i] = valid[i] & static_cast<int>(ndl + a->wrap[i] > 0) & static_cast<int>(d2 > 1e-18f);
+    a->vis[i] = 1.0f;
+  }
+}
+
+// Adds one light: Lambert with wrap, Blinn-Phong highlight, times vis (0 in shadow).
+void AddLight(int n, ShadeSoA* a, float lx, float ly, float lz, float cr, float cg, float cb,
+              float intensity) {
+  for (int i = 0; i < n; ++i) {
+    const float dx = lx - a->px[i], dy = ly - a->py[i], dz = lz - a->pz[i];
+    const float d2 = dx * dx + dy * dy + dz * dz + 1e-30f;
+    const float inv_d = 1.0f / FastSqrt(d2);
+    const float ux = dx * inv_d, uy = dy * inv_d, uz = dz * inv_d;
+    const float ndl = a->nx[i] * ux + a->ny[i] * uy + a->nz[i] * uz;
+    const float e = intensity * inv_d * inv_d * a->vis[i];
+    const float dif = MaxF((ndl + a->wrap[i]) * a->inv_wrap[i], 0.0f) * e;
+    a->ir[i] += cr * dif;
+    a->ig[i] += cg * dif;
+    a->ib[i] += cb * dif;
+    const float hx = ux + a->vx[i], hy = uy + a->vy[i], hz = uz + a->vz[i];
+    const float nh = (a->nx[i] * hx + a->ny[i] * hy + a->nz[i] * hz) /
+                     FastSqrt(hx * hx + hy * hy + hz * hz + 1e-30f);
+    const float pw = FastExp2(a->kn[i] * FastLog2(MaxF(nh, 1e-30f)));
+    const float sp = SelectF((ndl > 0) & (nh > a->kcut[i]), a->ks[i] * pw * e, 0.0f);
+    a->sr[i] += cr * sp;
+    a->sg[i] += cg * sp;
+    a->sb[i] += cb * sp;
+  }
+}
+
+// The face of a box whose outward normal the local point q is nearest to: the largest
+// |q_i| / h_i; its normal is the sign times that row of m (local_from_frame).
+struct FaceNormal {
+  float nx, ny, nz, gap;  // normal (frame) and the distance h_i - |q_i| to that face
+};
+inline FaceNormal BoxFace(const float* m, float hx, float hy, float hz, float ihx, float ihy,
+                          float ihz, float qx, float qy, float qz) {
+  const float ax = std::abs(qx), ay = std::abs(qy), az = std::abs(qz);
+  const float sx = ax * ihx, sy = ay * ihy, sz = az * ihz;
+  const bool fx = (sx >= sy) & (sx >= sz);
+  const bool fy = !fx & (sy >= sz);
+  const float sgx = SelectF(qx >= 0, 1.0f, -1.0f), sgy = SelectF(qy >= 0, 1.0f, -1.0f),
+              sgz = SelectF(qz >= 0, 1.0f, -1.0f);
+  FaceNormal fn;
+  fn.nx = SelectF(fx, sgx * m[0], SelectF(fy, sgy * m[3], sgz * m[6]));
+  fn.ny = SelectF(fx, sgx * m[1], SelectF(fy, sgy * m[4], sgz * m[7]));
+  fn.nz = SelectF(fx, sgx * m[2], SelectF(fy, sgy * m[5], sgz * m[8]));
+  fn.gap = SelectF(fx, hx - ax, SelectF(fy, hy - ay, hz - az));
+  return fn;
+}
+
+void BoxNormals(const FObj& f, int oi, int n, const int* __restrict best, ShadeSoA* a) {
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
+  const float cx = f.c[0], cy = f.c[1], cz = f.c[2];
+  const float hx = f.half[0], hy = f.half[1], hz = f.half[2];  // locals: a-> stores may alias f
+  const float ihx = 1.0f / std::max(hx, 1e-20f), ihy = 1.0f / std::max(hy, 1e-20f),
+              ihz = 1.0f / std::max(hz, 1e-20f);
+  for (int i = 0; i < n; ++i) {
+    const float px = a->px[i] - cx, py = a->py[i] - cy, pz = a->pz[i] - cz;
+    const float qx = m[0] * px + m[1] * py + m[2] * pz;
+    const float qy = m[3] * px + m[4] * py + m[5] * pz;
+    const float qz = m[6] * px + m[7] * py + m[8] * pz;
+    const FaceNormal fn = BoxFace(m, hx, hy, hz, ihx, ihy, ihz, qx, qy, qz);
+    const bool me = best[i] == oi;
+    a->nx[i] = SelectF(me, fn.nx, a->nx[i]);
+    a->ny[i] = SelectF(me, fn.ny, a->ny[i]);
+    a->nz[i] = SelectF(me, fn.nz, a->nz[i]);
+  }
+}
+
+// Box faces, or the bore wall (inner material) where the point is nearer to it than to a face.
+void GantryNormals(const FObj& f, int oi, int n, const int* __restrict best, ShadeSoA* a,
+                   int* __restrict mat, int inner) {
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
+  const float cx = f.c[0], cy = f.c[1], cz = f.c[2], hr = f.hole_r;
+  const float hx = f.half[0], hy = f.half[1], hz = f.half[2];  // locals: a-> stores may alias f
+  const float ihx = 1.0f / std::max(hx, 1e-20f), ihy = 1.0f / std::max(hy, 1e-20f),
+              ihz = 1.0f / std::max(hz, 1e-20f);
+  for (int i = 0; i < n; ++i) {
+    const float px = a->px[i] - cx, py = a->py[i] - cy, pz = a->pz[i] - cz;
+    const float qx = m[0] * px + m[1] * py + m[2] * pz;
+    const float qy = m[3] * px + m[4] * py + m[5] * pz;
+    const float qz = m[6] * px + m[7] * py + m[8] * pz;
+    const FaceNormal fn = BoxFace(m, hx, hy, hz, ihx, ihy, ihz, qx, qy, qz);
+    const float rho = FastSqrt(qx * qx + qy * qy);
+    const bool wall = std::abs(rho - hr) < fn.gap;
+    const float ir = -1.0f / MaxF(rho, 1e-20f);  // towards the axis
+    const bool me = best[i] == oi;
+    const bool mw = me & wall;
+    a->nx[i] = SelectF(me, SelectF(wall, (qx * m[0] + qy * m[3]) * ir, fn.nx), a->nx[i]);
+    a->ny[i] = SelectF(me, SelectF(wall, (qx * m[1] + qy * m[4]) * ir, fn.ny), a->ny[i]);
+    a->nz[i] = SelectF(me, SelectF(wall, (qx * m[2] + qy * m[5]) * ir, fn.nz), a->nz[i]);
+    const int mk = -static_cast<int>(mw);
+    mat[i] = (inner & mk) | (mat[i] & ~mk);
+  }
+}
+
+// Outward unit normals (camera frame) and materials at the pixels whose nearest object is `oi`,
+// from the float hit points in a->p*: masked, so the loops vectorise.
+void ObjectNormals(const Object& ob, const FObj& f, int oi, int n, const int* __restrict best,
+                   ShadeSoA* a, int* __restrict mat) {
+  float m[9];  // a local copy: stores through the output pointers might alias f
+  std::copy(f.m, f.m + 9, m);
+  const float cx = f.c[0], cy = f.c[1], cz = f.c[2];
+  const int outer = ob.material, inner = ob.inner_material;
+  const auto store = [&](int i, bool me, float nx, float ny, float nz, int mt) {
+    a->nx[i] = SelectF(me, nx, a->nx[i]);
+    a->ny[i] = SelectF(me, ny, a->ny[i]);
+    a->nz[i] = SelectF(me, nz, a->nz[i]);
+    const int mk = -static_cast<int>(me);
+    mat[i] = (mt & mk) | (mat[i] & ~mk);
+  };
+  switch (ob.type) {
+    case PrimitiveType::kSphere: {
+      const float ir = f.inv_r;
+      for (int i = 0; i < n; ++i) {
+        const bool me = best[i] == oi;
+        store(i, me, (a->px[i] - cx) * ir, (a->py[i] - cy) * ir, (a->pz[i] - cz) * ir, outer);
+      }
+      return;
+    }
+    case PrimitiveType::kEllipsoid: {
+      for (int i = 0; i < n; ++i) {
+        const float qx = a->px[i] - cx, qy = a->py[i] - cy, qz = a->pz[i] - cz;
+        // q' = M' q (M' = rows / radii); the gradient is M'^T q'.
+        const float ux = m[0] * qx + m[1] * qy + m[2] * qz;
+        const float uy = m[3] * qx + m[4] * qy + m[5] * qz;
+        const float uz = m[6] * qx + m[7] * qy + m[8] * qz;
+        const float gx = m[0] * ux + m[3] * uy + m[6] * uz;
+        const float gy = m[1] * ux + m[4] * uy + m[7] * uz;
+        const float gz = m[2] * ux + m[5] * uy + m[8] * uz;
+        const float inv = 1.0f / FastSqrt(gx * gx + gy * gy + gz * gz + 1e-30f);
+        store(i, best[i] == oi, gx * inv, gy * inv, gz * inv, outer);
+      }
+      return;
+    }
+    case PrimitiveType::kCapsule: {
+      const float ax = f.c[0], ay = f.c[1], az = f.c[2];  // end a
+      const float bx = f.ba[0], by = f.ba[1], bz = f.ba[2];
+      const float ie = f.baba > 0 ? 1.0f / f.baba : 0.0f;
+      for (int i = 0; i < n; ++i) {
+        const float qx = a->px[i] - ax, qy = a->py[i] - ay, qz = a->pz[i] - az;
+        const float h = MinF(MaxF((qx * bx + qy * by + qz * bz) * ie, 0.0f), 1.0f);
+        const float vx = qx - h * bx, vy = qy - h * by, vz = qz - h * bz;
+        const float inv = 1.0f / FastSqrt(vx * vx + vy * vy + vz * vz + 1e-30f);
+        store(i, best[i] == oi, vx * inv, vy * inv, vz * inv, outer);
+      }
+      return;
+    }
+    case PrimitiveType::kBox:
+      BoxNormals(f, oi, n, best, a);
+      return;
+    case PrimitiveType::kGantry:
+      if (f.hole_r > 0) {
+        GantryNormals(f, oi, n, best, a, mat, inner);
+      } else {
+        BoxNormals(f, oi, n, best, a);
+      }
+      return;
+    case PrimitiveType::kCylinder: {
+      const float r = f.half[0], h = f.half[2];
+      const float ir = 1.0f / std::max(r, 1e-20f), ih = 1.0f / std::max(h, 1e-20f);
+      for (int i = 0; i < n; ++i) {
+        const float px = a->px[i] - cx, py = a->py[i] - cy, pz = a->pz[i] - cz;
+        const float qx = m[0] * px + m[1] * py + m[2] * pz;
+        const float qy = m[3] * px + m[4] * py + m[5] * pz;
+        const float qz = m[6] * px + m[7] * py + m[8] * pz;
+        const float rho = FastSqrt(qx * qx + qy * qy);
+        const bool cap = std::abs(qz) * ih > rho * ir;
+        const float sg = SelectF(qz >= 0, 1.0f, -1.0f);
+        const float irho = 1.0f / MaxF(rho, 1e-20f);
+        const float nx = SelectF(cap, sg * m[6], (qx * m[0] + qy * m[3]) * irho);
+        const float ny = SelectF(cap, sg * m[7], (qx * m[1] + qy * m[4]) * irho);
+        const float nz = SelectF(cap, sg * m[8], (qx * m[2] + qy * m[5]) * irho);
+        store(i, best[i] == oi, nx, ny, nz, outer);
+      }
+      return;
+    }
+  }
+}
+
 FObj MakeFObj(const Object& ob) {
   FObj f;
   for (int i = 0; i < 9; ++i) f.m[i] = static_cast<float>(ob.frame.rot_t.m[i]);
@@ -1398,6 +1693,14 @@ FObj MakeFObj(const Object& ob) {
   f.ba[2] = static_cast<float>(ba.z);
   f.baba = static_cast<float>(Norm2(ba));
   f.r2 = static_cast<float>(ob.r * ob.r);
+  const V3 c = ob.type == PrimitiveType::kSphere    ? ob.a
+               : ob.type == PrimitiveType::kCapsule ? ob.a
+                                                    : ob.frame.origin;
+  f.c[0] = static_cast<float>(c.x);
+  f.c[1] = static_cast<float>(c.y);
+  f.c[2] = static_cast<float>(c.z);
+  f.inv_r = ob.r > 0 ? static_cast<float>(1.0 / ob.r) : 0.0f;
+  f.hole_r = static_cast<float>(ob.hole_r);
   return f;
 }
 
@@ -1432,6 +1735,22 @@ FConst MakeFConst(const Object& ob, const OriginConst& k, const V3& o) {
 // ---------------------------------------------------------------------------------------------
 // The frame renderer (everything in the camera frame).
 
+// Shadow rays of one tile and light that end on one object: the object's points' bounds, its
+// shadow candidates (ocand_ids[begin, begin + count)) and its current batch range [b0, b0 + n).
+struct ObjCand {
+  int object;
+  int begin, count;
+  V3 lo, hi;
+  int b0 = 0, n = 0;
+};
+
+// Shading constants of one material in float.
+struct MaterialF {
+  float wrap = 0, inv_wrap = 1;  // subsurface wrap and 1 / (1 + wrap)
+  float ks = 0, kn = 0;          // specular strength and exponent
+  float kcut = 2;                // n.h below which the highlight is negligible (2: none)
+};
+
 struct ThreadScratch {
   // Tile rays: double for the exact recompute, float SoA for the kernels.
   std::array<V3, kTilePixels> rays;
@@ -1439,8 +1758,7 @@ struct ThreadScratch {
   alignas(16) float tmax[kTilePixels], troot[kTilePixels];
   alignas(16) float kscratch[3 * kTilePixels];  // kernel scratch
   int best[kTilePixels];
-  std::array<Hit, kTilePixels> hit;  // final hits (blob hits as soon as found)
-  std::array<V3, kTilePixels> point;
+  std::array<Hit, kTilePixels> hit;  // hits of scalar-path objects (blobs)
   // Tile lists.
   std::vector<int> objs;        // tile objects, nearest first
   std::vector<int> part_begin;  // per tile object: offset into parts (blobs), size objs + 1
@@ -1448,8 +1766,17 @@ struct ThreadScratch {
   // Shadow batch of one light: rays from the light towards the tile's surface points.
   std::vector<int> shadow_objs;
   alignas(16) float sx[kTilePixels], sy[kTilePixels], sz[kTilePixels], sdist[kTilePixels];
-  int sself[kTilePixels], sunlit[kTilePixels], socc[kTilePixels], spix[kTilePixels];
-  std::vector<uint8_t> visible;  // [pixel * lights + l]: 1 = light l reaches the pixel
+  int sself[kTilePixels], sunlit2[kTilePixels], socc[kTilePixels], spix[kTilePixels];
+  int sunlit[kTilePixels];  // per pixel: 1 on the wrap-lit side of the current light (n.L <= 0)
+  int pocc[kTilePixels];    // per pixel: shadow state for the current light (see RenderTile)
+  std::vector<int> todo;    // pixels to trace
+  ShadeSoA shade;
+  int valid[kTilePixels];   // per pixel: 1 where something was hit
+  int mat[kTilePixels];     // per pixel: material of the visible surface
+  const Frame* frm[kTilePixels];  // per pixel: its texture frame
+  std::vector<ObjCand> ocand;                  // shadow-ray groups by the object they end on
+  std::vector<int> ocand_ids;                  // their candidates
+  std::vector<int> group_of;                   // per object: its group, or -1
   std::vector<int> march;
 };
 
@@ -1522,6 +1849,25 @@ class FrameRenderer {
     std::sort(order_.begin(), order_.end(), [&](int a, int b) {
       return near_[a] != near_[b] ? near_[a] < near_[b] : a < b;
     });
+    for (size_t k = 0; k < prep_.materials.size(); ++k) {
+      const Material& mt = prep_.materials[k];
+      MaterialF mf;
+      mf.wrap = static_cast<float>(std::clamp(static_cast<double>(mt.subsurface), 0.0, 1.0));
+      mf.inv_wrap = 1.0f / (1.0f + mf.wrap);
+      mf.ks = mt.specular;
+      mf.kn = mt.shininess;
+      mf.kcut = mt.specular > 0 && mt.shininess > 0
+                    ? static_cast<float>(std::pow(kSpecularCutoff, 1.0 / mt.shininess))
+                    : 2.0f;
+      matf_.push_back(mf);
+    }
+    anchor_full_.resize(kTilePixels);
+    for (int i = 0; i < kTilePixels; ++i) {
+      const int x = i % kTilePx, y = i / kTilePx;
+      anchor_full_[i] = ((x % 2 == 0) || x == kTilePx - 1) && ((y % 2 == 0) || y == kTilePx - 1);
+    }
+    for (const Material& m : prep_.materials)
+      wrap_.push_back(std::clamp(static_cast<double>(m.subsurface), 0.0, 1.0));
     // Specular cut-off per material: below it max(0, n.h)^shininess < kSpecularCutoff.
     for (const Material& m : prep_.materials)
       spec_cut_.push_back(m.specular > 0 && m.shininess > 0
@@ -1541,7 +1887,7 @@ class FrameRenderer {
     threads = std::clamp(threads, 1, std::max(1, tiles_y_));
     const auto worker = [&](int k) {
       auto s = std::make_unique<ThreadScratch>();
-      s->visible.resize(static_cast<size_t>(kTilePixels) * std::max<size_t>(1, lights_.size()));
+      s->group_of.assign(num_objects_, -1);
       for (int ty = k; ty < tiles_y_; ty += threads)
         for (int tx = 0; tx < tiles_x_; ++tx) RenderTile(tx, ty, s.get(), &res);
     };
@@ -1624,30 +1970,6 @@ class FrameRenderer {
     }
   }
 
-  // Nearest surface along one primary ray by the exact double path over the tile's objects.
-  bool ClosestExact(const ThreadScratch& s, const V3& d, Hit* out, std::vector<int>* march) const {
-    double tmax = max_t_;
-    int best = -1;
-    Hit h;
-    for (size_t k = 0; k < s.objs.size(); ++k) {
-      const int oi = s.objs[k];
-      if (near_[oi] >= tmax) break;
-      const Object& ob = prep_.objects[oi];
-      const OriginConst& kc = consts_[Index(0, oi)];
-      if (!SphereMayHitK(kc.oc, kc.cc, d, tmax)) continue;
-      const int pb = s.part_begin[k];
-      const int pn = s.part_begin[k + 1] - pb;
-      if (IntersectObject<kFull>(prep_, ob, kc, PartConsts(0, ob), V3{0, 0, 0}, d, kTMin, tmax,
-                                 ob.is_blob ? s.parts.data() + pb : nullptr, pn, march, &h)) {
-        tmax = h.t;
-        best = oi;
-        *out = h;
-      }
-    }
-    out->object = best;
-    return best >= 0;
-  }
-
   void RenderTile(int tx, int ty, ThreadScratch* s, RenderResult* res) const {
     const int u0 = tx * kTilePx, v0 = ty * kTilePx;
     const int u1 = std::min(u0 + kTilePx, width_), v1 = std::min(v0 + kTilePx, height_);
@@ -1698,16 +2020,19 @@ class FrameRenderer {
       const Object& ob = prep_.objects[oi];
       const FConst& fk = fconsts_[Index(0, oi)];
       if (fk.scalar) {
+        // Blobs (and a capsule around the camera): the rays that reach the bounding sphere before
+        // the current nearest surface, then the exact double path.
+        const bool inside = fk.cc < 0;
+        if (!inside) KernelSphere(npx, rays, fk, tmin_f, s->troot);
         const OriginConst& kc = consts_[Index(0, oi)];
         const int pb = s->part_begin[k];
         const int pn = s->part_begin[k + 1] - pb;
         Hit h;
         for (int i = 0; i < npx; ++i) {
-          const double tm = s->tmax[i];
-          if (!SphereMayHitK(kc.oc, kc.cc, s->rays[i], tm)) continue;
+          if (!inside && !(s->troot[i] < s->tmax[i])) continue;
           if (IntersectObject<kFull>(prep_, ob, kc, PartConsts(0, ob), V3{0, 0, 0}, s->rays[i],
-                                     kTMin, tm, ob.is_blob ? s->parts.data() + pb : nullptr, pn,
-                                     &s->march, &h) &&
+                                     kTMin, s->tmax[i], ob.is_blob ? s->parts.data() + pb : nullptr,
+                                     pn, &s->march, &h) &&
               static_cast<float>(h.t) < s->tmax[i]) {
             h.object = oi;
             s->hit[i] = h;
@@ -1720,106 +2045,100 @@ class FrameRenderer {
       ObjectRoots(ob, fobjs_[oi], fk, npx, rays, tmin_f, s->troot, s->kscratch);
       UpdateNearest(npx, s->troot, s->tmax, s->best, oi);
     }
-    // The visible surface, exactly: the winner's intersection again in double (its first root),
-    // or a full double search where float and double disagree (grazing silhouettes).
-    V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
-    bool any_hit = false;
+
+    // 4. Surface points (t * ray) and normals, in float; blob hits come from the march.
+    ShadeSoA& a = s->shade;
+    int any_hit = 0;
     for (int i = 0; i < npx; ++i) {
-      const int b = s->best[i];
-      Hit& h = s->hit[i];
-      if (b < 0) {
-        h.object = -1;
-        continue;
-      }
-      const Object& ob = prep_.objects[b];
-      if (!fconsts_[Index(0, b)].scalar) {
-        const double tf = s->tmax[i];
-        if (IntersectObject<kFull>(prep_, ob, consts_[Index(0, b)], nullptr, V3{0, 0, 0},
-                                   s->rays[i], kTMin, tf * (1 + 1e-4) + 1e-4, nullptr, 0,
-                                   &s->march, &h)) {
-          h.object = b;
-        } else if (!ClosestExact(*s, s->rays[i], &h, &s->march)) {
-          continue;
-        }
-      }
-      s->point[i] = h.t * s->rays[i];
-      lo = Min(lo, s->point[i]);
-      hi = Max(hi, s->point[i]);
-      any_hit = true;
+      const float t = s->tmax[i];
+      a.px[i] = t * s->dx[i];
+      a.py[i] = t * s->dy[i];
+      a.pz[i] = t * s->dz[i];
+      s->valid[i] = s->best[i] >= 0 ? 1 : 0;
+      any_hit |= s->valid[i];
     }
     if (!any_hit) return;
+    for (int i = 0; i < npx; ++i)
+      s->mat[i] = s->best[i] >= 0 ? prep_.objects[s->best[i]].material : 0;
+    for (int k = 0; k < nobj; ++k) {
+      const int oi = s->objs[k];
+      if (fconsts_[Index(0, oi)].scalar) continue;
+      ObjectNormals(prep_.objects[oi], fobjs_[oi], oi, npx, s->best, &a, s->mat);
+    }
+    V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
+    for (int i = 0; i < npx; ++i) {
+      const int b = s->best[i];
+      if (b < 0) continue;
+      const Object& ob = prep_.objects[b];
+      if (fconsts_[Index(0, b)].scalar) {
+        const Hit& h = s->hit[i];
+        a.nx[i] = static_cast<float>(h.normal.x);
+        a.ny[i] = static_cast<float>(h.normal.y);
+        a.nz[i] = static_cast<float>(h.normal.z);
+        s->mat[i] = h.material;
+        s->frm[i] = h.frame ? h.frame : &ob.frame;
+      } else {
+        s->frm[i] = &ob.frame;
+      }
+      // Face the camera.
+      if (a.nx[i] * s->dx[i] + a.ny[i] * s->dy[i] + a.nz[i] * s->dz[i] > 0) {
+        a.nx[i] = -a.nx[i];
+        a.ny[i] = -a.ny[i];
+        a.nz[i] = -a.nz[i];
+      }
+      const V3 p{a.px[i], a.py[i], a.pz[i]};
+      lo = Min(lo, p);
+      hi = Max(hi, p);
+    }
 
-    // 4. Shadows, light by light: rays from the light to every lit-facing surface point, tested
-    // object by object against the objects near the tile's shadow cone.
+    // 5. Shading inputs.
+    const Vec3f amb = scene_.ambient;
+    for (int i = 0; i < npx; ++i) {
+      a.ir[i] = amb.x();
+      a.ig[i] = amb.y();
+      a.ib[i] = amb.z();
+      a.sr[i] = a.sg[i] = a.sb[i] = 0;
+      a.vx[i] = -s->dx[i];
+      a.vy[i] = -s->dy[i];
+      a.vz[i] = -s->dz[i];
+      if (!s->valid[i]) {
+        a.px[i] = a.py[i] = a.pz[i] = 0;
+        a.nx[i] = a.ny[i] = 0;
+        a.nz[i] = -1;
+        a.wrap[i] = 0;
+        a.inv_wrap[i] = 1;
+        a.ks[i] = a.kn[i] = 0;
+        a.kcut[i] = 2;
+        continue;
+      }
+      const MaterialF& mf = matf_[s->mat[i]];
+      a.wrap[i] = mf.wrap;
+      a.inv_wrap[i] = mf.inv_wrap;
+      a.ks[i] = mf.ks;
+      a.kn[i] = mf.kn;
+      a.kcut[i] = mf.kcut;
+    }
+
+    // 6. Lights. Shadows (see ShadowTile): with adaptive_shadows only the anchor pixels (even tile
+    // coordinates, and the tile's last row and column) are traced first; a pixel between anchors
+    // that all end on its object, face the light as it does and agree takes their answer, the
+    // others are traced too.
     const int nl = static_cast<int>(lights_.size());
     const V3 m = 0.5 * (lo + hi);
     const double rho = 0.5 * Norm(hi - lo) + 2 * kShadowBias;
-    std::fill(s->visible.begin(), s->visible.begin() + static_cast<size_t>(npx) * nl, 1);
+    const int th = v1 - v0;
     for (int l = 0; l < nl; ++l) {
-      if (!opt_.shadows || !lights_[l].casts_shadow) continue;
-      std::vector<int>& cand = s->shadow_objs;
-      cand.clear();
-      for (int oi = 0; oi < num_objects_; ++oi)
-        if (ConeMayTouch(prep_.objects[oi], light_pos_[l], m, rho)) cand.push_back(oi);
-      if (cand.empty()) continue;
-      // The batch: pixels whose surface faces the light (within the wrap band).
-      int ns = 0;
+      const Light& light = lights_[l];
       const V3& lp = light_pos_[l];
-      for (int i = 0; i < npx; ++i) {
-        const Hit& h = s->hit[i];
-        if (h.object < 0) continue;
-        const V3 n = FacingNormal(h.normal, s->rays[i]);
-        const V3 to_light = lp - s->point[i];
-        const double d2 = Norm2(to_light);
-        if (d2 <= 1e-18) continue;
-        const double ndl = Dot(n, to_light) / std::sqrt(d2);
-        const double wrap = std::clamp<double>(prep_.materials[h.material].subsurface, 0.0, 1.0);
-        if (ndl + wrap <= 0) continue;  // unlit anyway
-        const V3 delta = s->point[i] + kShadowBias * n - lp;
-        const double dist = Norm(delta);
-        if (dist <= kShadowBias) continue;
-        const V3 d = delta * (1.0 / dist);
-        s->sx[ns] = static_cast<float>(d.x);
-        s->sy[ns] = static_cast<float>(d.y);
-        s->sz[ns] = static_cast<float>(d.z);
-        s->sdist[ns] = static_cast<float>(dist);
-        s->sself[ns] = h.object;
-        s->sunlit[ns] = ndl > 0 ? 0 : 1;
-        s->socc[ns] = 0;
-        s->spix[ns] = i;
-        ++ns;
-      }
-      if (ns == 0) continue;
-      const RaySoA srays{s->sx, s->sy, s->sz};
-      for (int oi : cand) {
-        const Object& ob = prep_.objects[oi];
-        const FConst& fk = fconsts_[Index(1 + l, oi)];
-        // A convex object never shadows its own lit side; on the wrap-lit side (n.L <= 0, the
-        // subsurface terminator) the object's own body is ignored, or wrap lighting would vanish.
-        const int self_always = ob.convex ? 1 : 0;
-        if (fk.scalar) {
-          const OriginConst& kc = consts_[Index(1 + l, oi)];
-          for (int j = 0; j < ns; ++j) {
-            if (s->socc[j]) continue;
-            if (s->sself[j] == oi && (self_always || s->sunlit[j])) continue;
-            const V3 d{s->sx[j], s->sy[j], s->sz[j]};
-            const V3 dn = Normalized(d);
-            const double dist = s->sdist[j];
-            if (!SphereMayHitK(kc.oc, kc.cc, dn, dist)) continue;
-            if (IntersectObject<kAnyHit>(prep_, ob, kc, PartConsts(1 + l, ob), lp, dn, kTMin, dist,
-                                         nullptr, 0, &s->march, nullptr))
-              s->socc[j] = 1;
-          }
-          continue;
-        }
-        ObjectSegments(ob, fobjs_[oi], fk, ns, srays, s->sdist, tmin_f, s->troot, s->kscratch);
-        UpdateOccluded(ns, s->troot, s->sdist, s->sself, s->sunlit, s->socc, oi, self_always);
-      }
-      for (int j = 0; j < ns; ++j)
-        if (s->socc[j]) s->visible[static_cast<size_t>(s->spix[j]) * nl + l] = 0;
+      const float lx = static_cast<float>(lp.x), ly = static_cast<float>(lp.y),
+                  lz = static_cast<float>(lp.z);
+      LightFacing(npx, &a, s->valid, lx, ly, lz);
+      if (opt_.shadows && light.casts_shadow) ShadowTile(l, m, rho, tw, th, npx, s);
+      AddLight(npx, &a, lx, ly, lz, light.color.x(), light.color.y(), light.color.z(),
+               light.intensity);
     }
 
-    // 5. Shade and write.
+    // 7. Write.
     for (int v = v0; v < v1; ++v) {
       auto* rad = res->radiance.ptr<cv::Vec3f>(v);
       auto* dep = res->depth_m.ptr<float>(v);
@@ -1829,75 +2148,207 @@ class FrameRenderer {
       auto* vcs = res->view_cos.ptr<float>(v);
       for (int u = u0; u < u1; ++u) {
         const int i = (v - v0) * tw + (u - u0);
-        const Hit& h = s->hit[i];
-        if (h.object < 0) continue;
-        const Object& ob = prep_.objects[h.object];
-        const V3& d = s->rays[i];
-        const V3 n = FacingNormal(h.normal, d);
-        float c[3];
-        Shade(h, s->point[i], d, n, ob, &s->visible[static_cast<size_t>(i) * nl], c);
-        rad[u] = cv::Vec3f(c[2], c[1], c[0]);
-        dep[u] = static_cast<float>(s->point[i].z);
+        if (!s->valid[i]) continue;
+        const Object& ob = prep_.objects[s->best[i]];
+        const Material& mat = prep_.materials[s->mat[i]];
+        Vec3f albedo = mat.albedo;
+        if (mat.texture != Texture::kNone) {
+          const V3 p{a.px[i], a.py[i], a.pz[i]}, n{a.nx[i], a.ny[i], a.nz[i]};
+          const Frame& frame = *s->frm[i];
+          const Vec3d p_world = world_from_camera_ * ToEigen(p);
+          albedo = MaterialAlbedo(mat, p_world, ToEigen(frame.PointToLocal(p)),
+                                  ToEigen(frame.DirToLocal(n)));
+        }
+        const float em = mat.emissive;
+        rad[u] = cv::Vec3f(albedo.z() * (a.ib[i] + em) + a.sb[i],
+                           albedo.y() * (a.ig[i] + em) + a.sg[i],
+                           albedo.x() * (a.ir[i] + em) + a.sr[i]);
+        dep[u] = a.pz[i];
         ins[u] = static_cast<uint16_t>(std::clamp(ob.instance, 0, 65535));
-        drp[u] = prep_.materials[h.material].depth_dropout;
-        nrm[u] = cv::Vec3f(static_cast<float>(n.x), static_cast<float>(n.y),
-                           static_cast<float>(n.z));
-        vcs[u] = static_cast<float>(std::min(1.0, std::abs(Dot(n, d))));
+        drp[u] = mat.depth_dropout;
+        nrm[u] = cv::Vec3f(a.nx[i], a.ny[i], a.nz[i]);
+        vcs[u] = std::min(1.0f, std::abs(a.nx[i] * s->dx[i] + a.ny[i] * s->dy[i] +
+                                         a.nz[i] * s->dz[i]));
       }
     }
+  }
+
+  // Shadows of light l over the tile: sets shade.vis[i] = 0 where blocked, for the pixels with
+  // shade.need[i]. (m, rho) bounds the tile's surface points.
+  void ShadowTile(int l, const V3& m, double rho, int tw, int th, int npx,
+                  ThreadScratch* s) const {
+    ShadeSoA& a = s->shade;
+    std::vector<int>& cand = s->shadow_objs;
+    cand.clear();
+    const ConeQuick quick(light_pos_[l], m, rho);
+    for (int oi = 0; oi < num_objects_; ++oi) {
+      const Object& ob = prep_.objects[oi];
+      if (!quick.Rejects(ob.bc, ob.br) && ConeMayTouch(ob, light_pos_[l], m, rho))
+        cand.push_back(oi);
+    }
+    if (cand.empty()) return;
+    int nshadow = 0;
+    for (int i = 0; i < npx; ++i) {
+      s->pocc[i] = a.need[i] ? 2 : -1;  // 2: to be decided; -1: no shadow ray
+      s->sunlit[i] = a.ndl[i] > 0 ? 0 : 1;
+      nshadow += a.need[i];
+    }
+    if (nshadow == 0) return;
+    // Per object that shadow rays end on: the candidates near the cone around its points.
+    s->ocand.clear();
+    s->ocand_ids.clear();
+    for (int i = 0; i < npx; ++i) {
+      if (!a.need[i]) continue;
+      const int obj = s->best[i];
+      int g = s->group_of[obj];
+      if (g < 0) {
+        g = s->group_of[obj] = static_cast<int>(s->ocand.size());
+        s->ocand.push_back(ObjCand{obj, 0, 0, V3{kInf, kInf, kInf}, V3{-kInf, -kInf, -kInf}});
+      }
+      const V3 p{a.px[i], a.py[i], a.pz[i]};
+      s->ocand[g].lo = Min(s->ocand[g].lo, p);
+      s->ocand[g].hi = Max(s->ocand[g].hi, p);
+    }
+    for (ObjCand& oc : s->ocand) {
+      const V3 gm = 0.5 * (oc.lo + oc.hi);
+      const double grho = 0.5 * Norm(oc.hi - oc.lo) + 2 * kShadowBias;
+      const ConeQuick gq(light_pos_[l], gm, grho);
+      oc.begin = static_cast<int>(s->ocand_ids.size());
+      for (int oi : cand) {
+        const Object& ob = prep_.objects[oi];
+        if (oi == oc.object && ob.convex) continue;  // a convex object never shadows itself
+        if (gq.Rejects(ob.bc, ob.br) || !ConeMayTouch(ob, light_pos_[l], gm, grho)) continue;
+        s->ocand_ids.push_back(oi);
+      }
+      oc.count = static_cast<int>(s->ocand_ids.size()) - oc.begin;
+    }
+    s->todo.clear();
+    if (!opt_.adaptive_shadows) {
+      for (int i = 0; i < npx; ++i)
+        if (s->pocc[i] == 2) s->todo.push_back(i);
+      TraceShadows(l, s);
+    } else {
+      const bool full = tw == kTilePx && th == kTilePx;
+      const auto is_anchor = [&](int i) {
+        if (full) return anchor_full_[i] != 0;
+        const int x = i % tw, y = i / tw;
+        return ((x % 2 == 0) || x == tw - 1) && ((y % 2 == 0) || y == th - 1);
+      };
+      for (int i = 0; i < npx; ++i)
+        if (s->pocc[i] == 2 && is_anchor(i)) s->todo.push_back(i);
+      TraceShadows(l, s);
+      s->todo.clear();
+      for (int i = 0; i < npx; ++i) {
+        if (s->pocc[i] != 2) continue;
+        const int x = i % tw, y = i / tw;
+        const bool ax = (x % 2 == 0) || x == tw - 1, ay = (y % 2 == 0) || y == th - 1;
+        int nb[4], nn = 0;
+        if (!ax && ay) {
+          nb[nn++] = i - 1;
+          nb[nn++] = i + 1;
+        } else if (ax && !ay) {
+          nb[nn++] = i - tw;
+          nb[nn++] = i + tw;
+        } else {
+          nb[nn++] = i - tw - 1;
+          nb[nn++] = i - tw + 1;
+          nb[nn++] = i + tw - 1;
+          nb[nn++] = i + tw + 1;
+        }
+        const int first = s->pocc[nb[0]];
+        bool agree = first == 0 || first == 1;
+        for (int k = 0; k < nn && agree; ++k) {
+          const int q = nb[k];
+          agree = s->pocc[q] == first && s->best[q] == s->best[i] && s->sunlit[q] == s->sunlit[i];
+        }
+        if (agree) {
+          s->pocc[i] = first + 4;  // 4/5: copied (kept apart so that they do not vote)
+        } else {
+          s->todo.push_back(i);
+        }
+      }
+      TraceShadows(l, s);
+    }
+    for (const ObjCand& oc : s->ocand) s->group_of[oc.object] = -1;
+    for (int i = 0; i < npx; ++i)
+      if (s->pocc[i] == 1 || s->pocc[i] == 5) a.vis[i] = 0.0f;
+  }
+
+  // Shadow rays from light l to the pixels in s->todo (which have a hit and face the light),
+  // writing s->pocc[i] = 1 (blocked) or 0. The rays are grouped by the object they end on, and
+  // each group is tested, object by object, against that object's candidates (s->ocand, from
+  // ShadowTile: the objects near the cone around its points, which lie close together unlike a
+  // tile's points that straddle a depth edge).
+  void TraceShadows(int l, ThreadScratch* s) const {
+    const int nt = static_cast<int>(s->todo.size());
+    if (nt == 0) return;
+    const ShadeSoA& a = s->shade;
+    const V3& lp = light_pos_[l];
+    const float lx = static_cast<float>(lp.x), ly = static_cast<float>(lp.y),
+                lz = static_cast<float>(lp.z);
+    const float bias = static_cast<float>(kShadowBias);
+    const float tmin_f = static_cast<float>(kTMin);
+    // Batch ranges per group (s->group_of maps an object to its ObjCand).
+    for (ObjCand& oc : s->ocand) oc.n = 0;
+    for (int i : s->todo) ++s->ocand[s->group_of[s->best[i]]].n;
+    int offset = 0;
+    for (ObjCand& oc : s->ocand) {
+      oc.b0 = offset;
+      offset += oc.n;
+      oc.n = 0;
+    }
+    for (int i : s->todo) {
+      ObjCand& oc = s->ocand[s->group_of[s->best[i]]];
+      const int j = oc.b0 + oc.n++;
+      const float dx = a.px[i] + bias * a.nx[i] - lx, dy = a.py[i] + bias * a.ny[i] - ly,
+                  dz = a.pz[i] + bias * a.nz[i] - lz;
+      const float dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const float inv = 1.0f / std::max(dist, 1e-30f);
+      s->sx[j] = dx * inv;
+      s->sy[j] = dy * inv;
+      s->sz[j] = dz * inv;
+      s->sdist[j] = dist;
+      s->sself[j] = s->best[i];
+      s->sunlit2[j] = s->sunlit[i];
+      s->socc[j] = 0;
+      s->spix[j] = i;
+    }
+    for (const ObjCand& oc : s->ocand) {
+      const int nb = oc.n;
+      if (nb == 0) continue;
+      const int b0 = oc.b0;
+      const RaySoA srays{s->sx + b0, s->sy + b0, s->sz + b0};
+      for (int c = 0; c < oc.count; ++c) {
+        const int oi = s->ocand_ids[oc.begin + c];
+        const Object& ob = prep_.objects[oi];
+        // On the wrap-lit side (n.L <= 0, the subsurface terminator) a ray's own object is
+        // ignored, or wrap lighting would vanish; convex objects are never their own candidates.
+        const int self_always = ob.convex ? 1 : 0;
+        const FConst& fk = fconsts_[Index(1 + l, oi)];
+        if (fk.scalar) {
+          // Rays near the bounding sphere, then the exact (marched) test.
+          SegmentSphere(nb, srays, s->sdist + b0, fk, s->troot);
+          const OriginConst& kc = consts_[Index(1 + l, oi)];
+          for (int j = b0; j < b0 + nb; ++j) {
+            if (s->socc[j] || s->troot[j - b0] != 0.0f) continue;
+            if (s->sself[j] == oi && (self_always || s->sunlit2[j])) continue;
+            const V3 dn = Normalized(V3{s->sx[j], s->sy[j], s->sz[j]});
+            if (IntersectObject<kAnyHit>(prep_, ob, kc, PartConsts(1 + l, ob), lp, dn, kTMin,
+                                         s->sdist[j], nullptr, 0, &s->march, nullptr))
+              s->socc[j] = 1;
+          }
+          continue;
+        }
+        ObjectSegments(ob, fobjs_[oi], fk, nb, srays, s->sdist + b0, tmin_f, s->troot,
+                       s->kscratch);
+        UpdateOccluded(nb, s->troot, s->sdist + b0, s->sself + b0, s->sunlit2 + b0, s->socc + b0,
+                       oi, self_always);
+      }
+    }
+    for (int j = 0; j < nt; ++j) s->pocc[s->spix[j]] = s->socc[j];
   }
 
   static V3 FacingNormal(const V3& n, const V3& d) { return Dot(n, d) > 0 ? -n : n; }
-
-  // Linear RGB radiance at a primary hit; n faces the camera; visible[l] = light l unshadowed.
-  void Shade(const Hit& h, const V3& p, const V3& dir, const V3& n, const Object& ob,
-             const uint8_t* visible, float out[3]) const {
-    const int mid = h.material;
-    const Material& mat = prep_.materials[mid];
-    Vec3f albedo = mat.albedo;
-    if (mat.texture != Texture::kNone) {
-      const Frame& frame = h.frame ? *h.frame : ob.frame;
-      const Vec3d p_world = world_from_camera_ * ToEigen(p);
-      albedo = MaterialAlbedo(mat, p_world, ToEigen(frame.PointToLocal(p)),
-                              ToEigen(frame.DirToLocal(n)));
-    }
-    const V3 view = -dir;
-    double ir = scene_.ambient.x(), ig = scene_.ambient.y(), ib = scene_.ambient.z();
-    double sr = 0, sg = 0, sb = 0;
-    const double wrap = std::clamp(static_cast<double>(mat.subsurface), 0.0, 1.0);
-    const double inv_wrap = 1.0 / (1.0 + wrap);
-    for (size_t l = 0; l < lights_.size(); ++l) {
-      if (!visible[l]) continue;
-      const Light& light = lights_[l];
-      const V3 to_light = light_pos_[l] - p;
-      const double d2 = Norm2(to_light);
-      if (d2 <= 1e-18) continue;
-      const double inv_d = 1.0 / std::sqrt(d2);
-      const V3 ldir = to_light * inv_d;
-      const double ndl = Dot(n, ldir);
-      const double diffuse = (ndl + wrap) * inv_wrap;
-      if (diffuse <= 0) continue;
-      const double e = light.intensity * inv_d * inv_d;
-      const double er = light.color.x() * e, eg = light.color.y() * e, eb = light.color.z() * e;
-      ir += er * diffuse;
-      ig += eg * diffuse;
-      ib += eb * diffuse;
-      if (ndl > 0 && spec_cut_[mid] > 0) {
-        const V3 hv = Normalized(ldir + view);
-        const double nh = Dot(n, hv);
-        if (nh > spec_cut_[mid]) {
-          const double sp = mat.specular * PowUnit(nh, mat.shininess);
-          sr += er * sp;
-          sg += eg * sp;
-          sb += eb * sp;
-        }
-      }
-    }
-    const double em = mat.emissive;
-    out[0] = static_cast<float>(albedo.x() * (ir + em) + sr);
-    out[1] = static_cast<float>(albedo.y() * (ig + em) + sg);
-    out[2] = static_cast<float>(albedo.z() * (ib + em) + sb);
-  }
 
   const Scene& scene_;
   const RenderOptions& opt_;
@@ -1917,6 +2368,9 @@ class FrameRenderer {
   std::vector<FConst> fconsts_;         // [origin][object]
   std::vector<PartConst> part_consts_;  // [origin][blob part]
   std::vector<double> spec_cut_;        // per material
+  std::vector<double> wrap_;            // per material: subsurface wrap in [0, 1]
+  std::vector<MaterialF> matf_;         // per material
+  std::vector<uint8_t> anchor_full_;    // adaptive-shadow anchors of a full tile
 };
 
 }  // namespace

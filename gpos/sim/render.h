@@ -60,6 +60,11 @@ struct RenderOptions {
   PinholeCamera camera;                                     // intrinsics, size and distortion
   Isometry3d world_from_camera = Isometry3d::Identity();    // camera pose in the world, metres
   bool shadows = true;                                      // cast shadow rays to shadow lights
+  // Trace shadow rays at every other pixel (and at each 16x16 tile's last row and column) and
+  // give a pixel between such anchors their answer when they all agree, end on its object and
+  // face the light as it does; elsewhere trace it too. Saves ~60 % of the shadow rays; may miss
+  // shadows (or lit gaps) narrower than a pixel that fall between anchors. false: trace all.
+  bool adaptive_shadows = true;
   int threads = 1;  // worker threads (tile rows are split); output is bit-identical for any count
   double max_distance_m = 100.0;  // rays end here (nothing beyond is rendered)
 

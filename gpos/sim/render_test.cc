@@ -21,6 +21,7 @@ using ::testing::HasSubstr;
 
 constexpr double kDepthTolM = 1e-4;  // analytic primitives
 constexpr double kBlobTolM = 5e-4;   // sphere-traced blobs
+constexpr double kFloatTolM = 1e-4;  // renderer (float kernels; worst at grazing rays) vs CastRay
 
 Isometry3d Translation(double x, double y, double z) {
   Isometry3d t = Isometry3d::Identity();
@@ -669,7 +670,7 @@ TEST(RenderTest, MatchesBruteForceCastRayWithDistortion) {
       }
       if (!hit) continue;
       const double z = hit->t * ray_cam.z();
-      EXPECT_NEAR(DepthAt(r, u, v), z, 2e-6 + (inst == 22 ? kBlobTolM : 0.0)) << u << "," << v;
+      EXPECT_NEAR(DepthAt(r, u, v), z, kFloatTolM + (inst == 22 ? kBlobTolM : 0.0)) << u << "," << v;
     }
   EXPECT_LE(mismatches, 2);  // sphere-tracing silhouettes may differ by a pixel
 }
