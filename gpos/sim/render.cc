@@ -779,9 +779,7 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& 
 // ---------------------------------------------------------------------------------------------
 // Procedural textures.
 
-inline uint32_t Hash3(int32_t x, int32_t y, int32_t z) {
-  uint32_t h = static_cast<uint32_t>(x) * 0x8da6b343u ^ static_cast<uint32_t>(y) * 0xd8163841u ^
-               static_cast<uint32_t>(z) * 0xcb1ab31fu;
+inline uint32_t HashMix(uint32_t h) {
   h ^= h >> 15;
   h *= 0x2c1b3c6du;
   h ^= h >> 12;
@@ -790,15 +788,33 @@ inline uint32_t Hash3(int32_t x, int32_t y, int32_t z) {
   return h;
 }
 
+constexpr uint32_t kHashX = 0x8da6b343u, kHashY = 0xd8163841u, kHashZ = 0xcb1ab31fu;
+
+inline uint32_t Hash3(int32_t x, int32_t y, int32_t z) {
+  return HashMix(static_cast<uint32_t>(x) * kHashX ^ static_cast<uint32_t>(y) * kHashY ^
+                 static_cast<uint32_t>(z) * kHashZ);
+}
+
 inline double HashUnit(int32_t x, int32_t y, int32_t z) {
   return static_cast<double>(Hash3(x, y, z) >> 8) * (1.0 / 16777216.0);
 }
+
+inline double UnitOf(uint32_t h) { return static_cast<double>(HashMix(h) >> 8) * (1.0 / 16777216.0); }
 
 // floor() without a libm call (the build targets baseline x86-64, which has no roundsd).
 inline double FastFloor(double x) {
   if (!(std::abs(x) < 1e15)) return std::floor(x);
   const double t = static_cast<double>(static_cast<int64_t>(x));
   return t > x ? t - 1.0 : t;
+}
+
+// sin(2 pi x) to ~0.2 % (Bhaskara's rational approximation on each half turn).
+inline double SinTurns(double x) {
+  double f = x - FastFloor(x);  // [0, 1)
+  const double sign = f < 0.5 ? 1.0 : -1.0;
+  const double t = f < 0.5 ? 2 * f : 2 * f - 1;  // half turn in [0, 1)
+  const double q = t * (1 - t);
+  return sign * 16 * q / (5 - 4 * q);
 }
 
 // Trilinear value noise with smoothstep weights, in [0, 1).
@@ -811,10 +827,14 @@ double ValueNoise(double px, double py, double pz) {
   uy = uy * uy * (3 - 2 * uy);
   uz = uz * uz * (3 - 2 * uz);
   const auto lerp = [](double a, double b, double w) { return a + (b - a) * w; };
-  const double c000 = HashUnit(ix, iy, iz), c100 = HashUnit(ix + 1, iy, iz);
-  const double c010 = HashUnit(ix, iy + 1, iz), c110 = HashUnit(ix + 1, iy + 1, iz);
-  const double c001 = HashUnit(ix, iy, iz + 1), c101 = HashUnit(ix + 1, iy, iz + 1);
-  const double c011 = HashUnit(ix, iy + 1, iz + 1), c111 = HashUnit(ix + 1, iy + 1, iz + 1);
+  // Hash3 of the 8 corners, sharing the per-axis products ((i + 1) * k = i * k + k mod 2^32).
+  const uint32_t x0 = static_cast<uint32_t>(ix) * kHashX, x1 = x0 + kHashX;
+  const uint32_t y0 = static_cast<uint32_t>(iy) * kHashY, y1 = y0 + kHashY;
+  const uint32_t z0 = static_cast<uint32_t>(iz) * kHashZ, z1 = z0 + kHashZ;
+  const double c000 = UnitOf(x0 ^ y0 ^ z0), c100 = UnitOf(x1 ^ y0 ^ z0);
+  const double c010 = UnitOf(x0 ^ y1 ^ z0), c110 = UnitOf(x1 ^ y1 ^ z0);
+  const double c001 = UnitOf(x0 ^ y0 ^ z1), c101 = UnitOf(x1 ^ y0 ^ z1);
+  const double c011 = UnitOf(x0 ^ y1 ^ z1), c111 = UnitOf(x1 ^ y1 ^ z1);
   return lerp(lerp(lerp(c000, c100, ux), lerp(c010, c110, ux), uy),
               lerp(lerp(c001, c101, ux), lerp(c011, c111, ux), uy), uz);
 }
@@ -1087,6 +1107,62 @@ bool UndistortNewton(const Distortion& dist, double xd, double yd, double* x, do
     }
   }
   return false;
+}
+
+// Normalised undistorted coordinates of the pixels u0..u1-1 of row v, as rendering visits them
+// (one tile row): Newton's method seeded by extrapolating the row's previous solutions
+// (quadratically from the fourth pixel on) or, for the row's first pixel, by the solution above
+// it in `col0` (the fixed-point solver for the tile's first row). Render and CameraRays both use
+// this, so a cached ray is bit-identical to a computed one.
+void UndistortTileRow(const PinholeCamera& cam, int v, int u0, int u1, bool first_row,
+                      double col0[2], double* xs, double* ys) {
+  const bool distorted = !cam.distortion.IsZero();
+  const double yd = (v - cam.cy) / cam.fy;
+  double p1x = 0, p1y = 0, p2x = 0, p2y = 0, p3x = 0, p3y = 0;  // previous three solutions
+  for (int u = u0; u < u1; ++u) {
+    const double xd = (u - cam.cx) / cam.fx;
+    double x = xd, y = yd;
+    if (distorted) {
+      const int i = u - u0;
+      bool ok = false;
+      if (i == 0) {
+        if (!first_row) {
+          x = col0[0];
+          y = col0[1];
+          ok = UndistortNewton(cam.distortion, xd, yd, &x, &y);
+        }
+      } else {
+        if (i >= 3) {
+          x = 3 * (p1x - p2x) + p3x;
+          y = 3 * (p1y - p2y) + p3y;
+        } else if (i == 2) {
+          x = 2 * p1x - p2x;
+          y = 2 * p1y - p2y;
+        } else {
+          x = p1x;
+          y = p1y;
+        }
+        ok = UndistortNewton(cam.distortion, xd, yd, &x, &y);
+      }
+      if (!ok) {
+        const Vec2d xn = cam.Undistort(Vec2d(xd, yd));
+        x = xn.x();
+        y = xn.y();
+      }
+      if (i == 0) {
+        col0[0] = x;
+        col0[1] = y;
+      }
+      p3x = p2x;
+      p3y = p2y;
+      p2x = p1x;
+      p2y = p1y;
+      p1x = x;
+      p1y = y;
+    }
+    xs[u - u0] = x;
+    ys[u - u0] = y;
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1793,7 +1869,9 @@ class FrameRenderer {
     tiles_x_ = (width_ + kTilePx - 1) / kTilePx;
     tiles_y_ = (height_ + kTilePx - 1) / kTilePx;
     max_t_ = opt.max_distance_m;
-    distorted_ = !cam.distortion.IsZero();
+    if (opt.rays && opt.rays->Matches(cam)) rays_ = opt.rays.get();
+    r_wc_ = ToM3(opt.world_from_camera.linear());
+    t_wc_ = ToV3(opt.world_from_camera.translation());
     const Isometry3d camera_from_world = opt.world_from_camera.inverse();
     for (const Light& l : scene.lights) {
       lights_.push_back(l);
@@ -1866,6 +1944,11 @@ class FrameRenderer {
       const int x = i % kTilePx, y = i / kTilePx;
       anchor_full_[i] = ((x % 2 == 0) || x == kTilePx - 1) && ((y % 2 == 0) || y == kTilePx - 1);
     }
+    neighbours_full_.resize(kTilePixels);
+    for (int i = 0; i < kTilePixels; ++i)
+      if (!anchor_full_[i])
+        neighbours_full_[i].count =
+            AnchorNeighbours(i, kTilePx, kTilePx, neighbours_full_[i].index);
     for (const Material& m : prep_.materials)
       wrap_.push_back(std::clamp(static_cast<double>(m.subsurface), 0.0, 1.0));
     // Specular cut-off per material: below it max(0, n.h)^shininess < kSpecularCutoff.
@@ -1912,57 +1995,24 @@ class FrameRenderer {
                          prep_.blobs[ob.blob].part_offset];
   }
 
-  // Unit rays of one tile row and their bounds in normalised coordinates. With distortion each
-  // pixel is undistorted by Newton's method, seeded by extrapolating the row's previous solutions
-  // (quadratically from the fourth pixel on) or, for the row's first pixel, by the solution above
-  // it in `col0` (the fixed-point solver for the tile's first row).
+  // Unit rays of one tile row and their bounds in normalised coordinates, from the ray cache when
+  // there is one, else undistorted here (UndistortTileRow).
   void RowRays(int v, int u0, int u1, bool first_row, double col0[2], V3* out, Rect* bounds) const {
-    const PinholeCamera& cam = opt_.camera;
-    const double yd = (v - cam.cy) / cam.fy;
-    double p1x = 0, p1y = 0, p2x = 0, p2y = 0, p3x = 0, p3y = 0;  // previous three solutions
-    for (int u = u0; u < u1; ++u) {
-      const double xd = (u - cam.cx) / cam.fx;
-      double x = xd, y = yd;
-      if (distorted_) {
-        const int i = u - u0;
-        bool ok = false;
-        if (i == 0) {
-          if (!first_row) {
-            x = col0[0];
-            y = col0[1];
-            ok = UndistortNewton(cam.distortion, xd, yd, &x, &y);
-          }
-        } else {
-          if (i >= 3) {
-            x = 3 * (p1x - p2x) + p3x;
-            y = 3 * (p1y - p2y) + p3y;
-          } else if (i == 2) {
-            x = 2 * p1x - p2x;
-            y = 2 * p1y - p2y;
-          } else {
-            x = p1x;
-            y = p1y;
-          }
-          ok = UndistortNewton(cam.distortion, xd, yd, &x, &y);
-        }
-        if (!ok) {
-          const Vec2d xn = cam.Undistort(Vec2d(xd, yd));
-          x = xn.x();
-          y = xn.y();
-        }
-        if (i == 0) {
-          col0[0] = x;
-          col0[1] = y;
-        }
-        p3x = p2x;
-        p3y = p2y;
-        p2x = p1x;
-        p2y = p1y;
-        p1x = x;
-        p1y = y;
+    double xs[kTilePx], ys[kTilePx];
+    const int n = u1 - u0;
+    if (rays_) {
+      const double* xy = rays_->Row(v) + 2 * u0;
+      for (int k = 0; k < n; ++k) {
+        xs[k] = xy[2 * k];
+        ys[k] = xy[2 * k + 1];
       }
+    } else {
+      UndistortTileRow(opt_.camera, v, u0, u1, first_row, col0, xs, ys);
+    }
+    for (int k = 0; k < n; ++k) {
+      const double x = xs[k], y = ys[k];
       const double inv = 1.0 / std::sqrt(x * x + y * y + 1.0);
-      out[u - u0] = V3{x * inv, y * inv, inv};
+      out[k] = V3{x * inv, y * inv, inv};
       bounds->x0 = std::min(bounds->x0, x);
       bounds->x1 = std::max(bounds->x1, x);
       bounds->y0 = std::min(bounds->y0, y);
@@ -2153,11 +2203,16 @@ class FrameRenderer {
         const Material& mat = prep_.materials[s->mat[i]];
         Vec3f albedo = mat.albedo;
         if (mat.texture != Texture::kNone) {
-          const V3 p{a.px[i], a.py[i], a.pz[i]}, n{a.nx[i], a.ny[i], a.nz[i]};
-          const Frame& frame = *s->frm[i];
-          const Vec3d p_world = world_from_camera_ * ToEigen(p);
-          albedo = MaterialAlbedo(mat, p_world, ToEigen(frame.PointToLocal(p)),
-                                  ToEigen(frame.DirToLocal(n)));
+          const V3 p{a.px[i], a.py[i], a.pz[i]};
+          if (mat.texture == Texture::kNoise) {  // world point only
+            const V3 pw = r_wc_ * p + t_wc_;
+            albedo = MaterialAlbedo(mat, ToEigen(pw), Vec3d::Zero(), Vec3d::UnitZ());
+          } else {  // local point and normal only
+            const Frame& frame = *s->frm[i];
+            const V3 n{a.nx[i], a.ny[i], a.nz[i]};
+            albedo = MaterialAlbedo(mat, Vec3d::Zero(), ToEigen(frame.PointToLocal(p)),
+                                    ToEigen(frame.DirToLocal(n)));
+          }
         }
         const float em = mat.emissive;
         rad[u] = cv::Vec3f(albedo.z() * (a.ib[i] + em) + a.sb[i],
@@ -2173,6 +2228,28 @@ class FrameRenderer {
     }
   }
 
+  // The anchors around a non-anchor pixel i of a tw x th tile: left/right, above/below or the
+  // four diagonal ones.
+  static int AnchorNeighbours(int i, int tw, int th, int nb[4]) {
+    const int x = i % tw, y = i / tw;
+    const bool ax = (x % 2 == 0) || x == tw - 1, ay = (y % 2 == 0) || y == th - 1;
+    if (!ax && ay) {
+      nb[0] = i - 1;
+      nb[1] = i + 1;
+      return 2;
+    }
+    if (ax && !ay) {
+      nb[0] = i - tw;
+      nb[1] = i + tw;
+      return 2;
+    }
+    nb[0] = i - tw - 1;
+    nb[1] = i - tw + 1;
+    nb[2] = i + tw - 1;
+    nb[3] = i + tw + 1;
+    return 4;
+  }
+
   // Shadows of light l over the tile: sets shade.vis[i] = 0 where blocked, for the pixels with
   // shade.need[i]. (m, rho) bounds the tile's surface points.
   void ShadowTile(int l, const V3& m, double rho, int tw, int th, int npx,
@@ -2183,8 +2260,7 @@ class FrameRenderer {
     const ConeQuick quick(light_pos_[l], m, rho);
     for (int oi = 0; oi < num_objects_; ++oi) {
       const Object& ob = prep_.objects[oi];
-      if (!quick.Rejects(ob.bc, ob.br) && ConeMayTouch(ob, light_pos_[l], m, rho))
-        cand.push_back(oi);
+      if (!quick.Rejects(ob.bc, ob.br)) cand.push_back(oi);
     }
     if (cand.empty()) return;
     int nshadow = 0;
@@ -2240,20 +2316,14 @@ class FrameRenderer {
       s->todo.clear();
       for (int i = 0; i < npx; ++i) {
         if (s->pocc[i] != 2) continue;
-        const int x = i % tw, y = i / tw;
-        const bool ax = (x % 2 == 0) || x == tw - 1, ay = (y % 2 == 0) || y == th - 1;
-        int nb[4], nn = 0;
-        if (!ax && ay) {
-          nb[nn++] = i - 1;
-          nb[nn++] = i + 1;
-        } else if (ax && !ay) {
-          nb[nn++] = i - tw;
-          nb[nn++] = i + tw;
+        int nbuf[4], nn;
+        const int* nb;
+        if (full) {
+          nn = neighbours_full_[i].count;
+          nb = neighbours_full_[i].index;
         } else {
-          nb[nn++] = i - tw - 1;
-          nb[nn++] = i - tw + 1;
-          nb[nn++] = i + tw - 1;
-          nb[nn++] = i + tw + 1;
+          nn = AnchorNeighbours(i, tw, th, nbuf);
+          nb = nbuf;
         }
         const int first = s->pocc[nb[0]];
         bool agree = first == 0 || first == 1;
@@ -2356,7 +2426,9 @@ class FrameRenderer {
   Prepared prep_;
   int width_ = 0, height_ = 0, tiles_x_ = 0, tiles_y_ = 0, num_objects_ = 0;
   double max_t_ = 100;
-  bool distorted_ = false;
+  const CameraRays* rays_ = nullptr;  // the caller's ray cache, when it matches the camera
+  M3 r_wc_;                           // world_from_camera rotation
+  V3 t_wc_;                           // and translation
   std::vector<Light> lights_;
   std::vector<V3> light_pos_;  // camera frame
   std::vector<double> near_;
@@ -2371,9 +2443,47 @@ class FrameRenderer {
   std::vector<double> wrap_;            // per material: subsurface wrap in [0, 1]
   std::vector<MaterialF> matf_;         // per material
   std::vector<uint8_t> anchor_full_;    // adaptive-shadow anchors of a full tile
+  struct Neighbours {
+    int count = 0;
+    int index[4] = {0, 0, 0, 0};
+  };
+  std::vector<Neighbours> neighbours_full_;  // and each non-anchor's anchors
 };
 
 }  // namespace
+
+CameraRays::CameraRays(const PinholeCamera& camera) : camera_(camera) {
+  if (!camera.Validate().ok()) return;
+  const int w = camera.width_px, h = camera.height_px;
+  xy_.resize(static_cast<size_t>(w) * h * 2);
+  double xs[kTilePx], ys[kTilePx];
+  for (int v0 = 0; v0 < h; v0 += kTilePx)
+    for (int u0 = 0; u0 < w; u0 += kTilePx) {
+      const int u1 = std::min(u0 + kTilePx, w), v1 = std::min(v0 + kTilePx, h);
+      double col0[2] = {0, 0};
+      for (int v = v0; v < v1; ++v) {
+        UndistortTileRow(camera, v, u0, u1, v == v0, col0, xs, ys);
+        double* out = xy_.data() + (static_cast<size_t>(v) * w + u0) * 2;
+        for (int k = 0; k < u1 - u0; ++k) {
+          out[2 * k] = xs[k];
+          out[2 * k + 1] = ys[k];
+        }
+      }
+    }
+}
+
+bool CameraRays::Matches(const PinholeCamera& c) const {
+  const Distortion& a = camera_.distortion;
+  const Distortion& b = c.distortion;
+  return !xy_.empty() && c.width_px == camera_.width_px && c.height_px == camera_.height_px &&
+         c.fx == camera_.fx && c.fy == camera_.fy && c.cx == camera_.cx && c.cy == camera_.cy &&
+         a.k1 == b.k1 && a.k2 == b.k2 && a.p1 == b.p1 && a.p2 == b.p2 && a.k3 == b.k3;
+}
+
+Vec2d CameraRays::Normalized(int u, int v) const {
+  const double* p = Row(v) + 2 * u;
+  return Vec2d(p[0], p[1]);
+}
 
 Status RenderOptions::Validate() const {
   Status s = camera.Validate();
@@ -2493,7 +2603,7 @@ Vec3f MaterialAlbedo(const Material& m, const Vec3d& p_world, const Vec3d& p_loc
     case Texture::kFolds: {
       const Vec3d q = p_local / scale;
       const double wobble = 2.5 * ValueNoise(0.35 * q.x(), 0.5 * q.y(), 0.5 * q.z());
-      const double s = 0.5 + 0.5 * std::sin(2.0 * M_PI * q.x() + wobble);
+      const double s = 0.5 + 0.5 * SinTurns(q.x() + wobble * (0.5 / M_PI));
       const double stripe = s * s;  // narrow dark folds, wide flat cloth
       const double f = 1.0 - amp * stripe;
       return (m.albedo.cast<double>() * std::max(0.0, f)).cast<float>();

@@ -47,14 +47,38 @@
 //   auto hit = CastRay(scene, origin, dir, /*ignore_instance=*/hand_id);
 #pragma once
 
+#include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
+#include <vector>
 
 #include "gpos/core/geometry.h"
 #include "gpos/core/status.h"
 #include "gpos/sim/scene.h"
 
 namespace gpos::sim {
+
+// The normalised (undistorted) image coordinates of every pixel of one camera, computed once.
+// Undistorting each pixel costs ~10 % of a frame with lens distortion; hand the cache to every
+// Render with that camera:
+//   auto rays = std::make_shared<const CameraRays>(camera);
+//   options.rays = rays;  // used only while rays->Matches(options.camera)
+// Cached and computed rays are bit-identical. Thread-safe to share (immutable).
+class CameraRays {
+ public:
+  explicit CameraRays(const PinholeCamera& camera);  // empty (Matches nothing) if camera invalid
+  const PinholeCamera& camera() const { return camera_; }
+  // Same size, intrinsics and distortion, exactly.
+  bool Matches(const PinholeCamera& camera) const;
+  // x/z and y/z of the ray through pixel (u, v); u, v inside the image.
+  Vec2d Normalized(int u, int v) const;
+  // Row v as x0, y0, x1, y1, ... (2 * width doubles).
+  const double* Row(int v) const { return xy_.data() + static_cast<size_t>(v) * camera_.width_px * 2; }
+
+ private:
+  PinholeCamera camera_;
+  std::vector<double> xy_;  // 2 per pixel, row-major
+};
 
 struct RenderOptions {
   PinholeCamera camera;                                     // intrinsics, size and distortion
@@ -67,6 +91,7 @@ struct RenderOptions {
   bool adaptive_shadows = true;
   int threads = 1;  // worker threads (tile rows are split); output is bit-identical for any count
   double max_distance_m = 100.0;  // rays end here (nothing beyond is rendered)
+  std::shared_ptr<const CameraRays> rays;  // optional ray cache for `camera` (see CameraRays)
 
   Status Validate() const;
 };

@@ -13,6 +13,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -243,11 +244,14 @@ RenderOptions BenchOptions(const BenchScene& b, int w, int h, int threads) {
   return o;
 }
 
+// Args: width, height, threads, ray cache (1: CameraRays made once, as a data generator that
+// renders many frames with one camera does; 0: undistorted in every frame).
 void BM_RenderScanRoomLike(benchmark::State& state) {
   const BenchScene b = MakeScanRoom();
-  const RenderOptions o = BenchOptions(b, static_cast<int>(state.range(0)),
-                                       static_cast<int>(state.range(1)),
-                                       static_cast<int>(state.range(2)));
+  RenderOptions o = BenchOptions(b, static_cast<int>(state.range(0)),
+                                 static_cast<int>(state.range(1)),
+                                 static_cast<int>(state.range(2)));
+  if (state.range(3)) o.rays = std::make_shared<const CameraRays>(o.camera);
   RenderResult r;
   for (auto _ : state) {
     r = Render(b.scene, o);
@@ -269,11 +273,12 @@ void BM_RenderScanRoomLike(benchmark::State& state) {
   state.counters["hand_px"] = hands_seen ? hand_px / hands_seen : 0.0;
 }
 BENCHMARK(BM_RenderScanRoomLike)
-    ->ArgNames({"w", "h", "threads"})
-    ->Args({640, 480, 1})
-    ->Args({640, 480, 2})
-    ->Args({1280, 720, 1})
-    ->Args({1280, 720, 2})
+    ->ArgNames({"w", "h", "threads", "cache"})
+    ->Args({640, 480, 1, 1})
+    ->Args({640, 480, 1, 0})
+    ->Args({640, 480, 2, 1})
+    ->Args({1280, 720, 1, 1})
+    ->Args({1280, 720, 2, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
