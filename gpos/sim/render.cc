@@ -1,24 +1,29 @@
 // gpos/sim/render.cc: tile-binned ray caster for the digital twin (see render.h for the contract).
 //
-// Pipeline per frame:
-//   1. Prepare: every Primitive and SdfBlob becomes an Object in the CAMERA frame (so every primary
-//      ray starts at the origin), with its local frame, a bounding sphere and, for box-like shapes,
-//      an oriented box. Blob parts get k-inflated bounding spheres (k = smooth_m: a part cannot
-//      change the blended surface outside that sphere).
+// Pipeline per frame (everything in the CAMERA frame, so every primary ray starts at the origin):
+//   1. Prepare: every Primitive and SdfBlob becomes an Object with its local frame, a bounding
+//      sphere and, for box-like shapes, an oriented box. Blob parts get k-inflated bounding
+//      spheres (k = smooth_m: a part cannot change the blended surface outside that sphere).
 //   2. Ray origins shared by many rays — the camera centre and every light (shadow rays are cast
 //      from the light towards the surface point) — get per-object constants (the origin in the
-//      object's local frame, |o - c|^2 - r^2, ...), so a ray test costs a few dot products.
-//   3. Per object: a lower bound of its distance from the camera (front-to-back early exit) and
-//      its bounds in normalised image coordinates (x/z, y/z): exact tangent planes of the bounding
-//      sphere, intersected with the hull of the box corners.
-//   4. Per 16x16 tile: the tile's rays (undistorted by Newton's method, seeded by extrapolating
-//      the two previous pixels), their bounds, the objects (and blob parts) whose bounds overlap
-//      them, nearest first. Primary rays test only those.
-//   5. Per tile and light: the tile's surface points lie in a sphere (m, rho); every shadow ray
-//      lies in the capsule from m to the light of radius rho, so only objects touching that
-//      capsule are shadow candidates. A convex object never shadows its own lit side.
-//   6. Shade and write the buffers. Tile rows are dealt to threads round-robin; every value
-//      depends only on its pixel, so any thread count gives the same bytes.
+//      object's local frame, |o - c|^2 - r^2, ...), in double and in float.
+//   3. Per object: a lower bound of its distance from the camera (front-to-back skipping) and its
+//      bounds in normalised image coordinates (x/z, y/z): exact tangent planes of the bounding
+//      sphere, intersected with the hull of the box corners (clipped at a near plane).
+//   4. Per 16x16 tile: the rays (undistorted by Newton's method, or from a CameraRays cache),
+//      their bounds, and the objects (and blob parts) whose bounds overlap them, nearest first.
+//   5. Primary visibility object by object over the tile's 256 rays with branch-free float
+//      kernels (SoA, auto-vectorised to SSE by -O3): the nearest root per ray. Blobs are sphere
+//      traced in double for the rays that reach their bounding sphere first. Normals and
+//      materials of the winners come from masked float kernels at the hit points.
+//   6. Shading in float SoA loops: per light n.L, then shadows, then Lambert (with wrap) and a
+//      Blinn-Phong highlight. Shadow rays (light -> surface) are grouped by the object they end
+//      on; each group is tested against the objects near the cone from the light around its
+//      points (a convex object never shadows its own lit side) with segment kernels. With
+//      adaptive_shadows only every other pixel is traced unless its neighbours disagree.
+//   7. Textures (scalar, hash-based value noise) and the buffers are written.
+// Tile rows are dealt to threads round-robin; every value depends only on its tile, so any
+// thread count gives the same bytes. CastRay uses the same intersection code in double.
 #include "gpos/sim/render.h"
 
 #include <algorithm>
@@ -214,20 +219,6 @@ inline double SegmentDistance(const V3& p, const V3& a, const V3& b) {
   const double baba = Norm2(ba);
   const double h = baba > 0 ? std::clamp(Dot(p - a, ba) / baba, 0.0, 1.0) : 0.0;
   return Norm(p - a - ba * h);
-}
-
-// x^n for x in (0, 1]: repeated squaring for whole exponents, exp/log otherwise.
-inline double PowUnit(double x, double n) {
-  const int k = static_cast<int>(n);
-  if (k == n && k >= 0 && k <= 4096) {
-    double r = 1.0, b = x;
-    for (int e = k; e > 0; e >>= 1) {
-      if (e & 1) r *= b;
-      b *= b;
-    }
-    return r;
-  }
-  return std::exp(n * std::log(x));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -611,10 +602,10 @@ bool MarchBlob(const BlobGeom& g, const PartConst* pk, const int* ids, int n, co
 }
 
 // First surface of one object along the unit ray o + t d with t in (tmin, tmax); `k` holds the
-// object's constants for origin o. kAnyHit answers only "is there one" (hit unused), kNearestT
-// sets only hit->t (blobs: everything), kFull sets t, normal, material and frame.
+// object's constants for origin o. kAnyHit answers only "is there one" (hit unused), kFull sets
+// t, normal, material and frame.
 // `parts`/`nparts` restrict a blob's parts (nullptr = all); `pk` are the blob's part constants.
-enum HitMode { kAnyHit, kNearestT, kFull };
+enum HitMode { kAnyHit, kFull };
 
 template <HitMode kMode>
 bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& k,
@@ -633,10 +624,6 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& 
       t = t0 > tmin ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
       if constexpr (kMode == kAnyHit) return true;
-      if constexpr (kMode == kNearestT) {
-        hit->t = t;
-        return true;
-      }
       n = ob.r > 0 ? (k.oc + t * d) * (1.0 / ob.r) : V3{0, 0, 1};
       break;
     }
@@ -651,10 +638,6 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& 
       t = t0 > tmin ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
       if constexpr (kMode == kAnyHit) return true;
-      if constexpr (kMode == kNearestT) {
-        hit->t = t;
-        return true;
-      }
       n = Normalized(ob.frame.DirToFrame(Mul(k.ol + t * dl, ob.inv_radii)));
       break;
     }
@@ -671,10 +654,6 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& 
       }
       if (t <= tmin || t >= tmax) return false;
       if constexpr (kMode == kAnyHit) return true;
-      if constexpr (kMode == kNearestT) {
-        hit->t = t;
-        return true;
-      }
       break;
     }
     case PrimitiveType::kBox: {
@@ -686,10 +665,6 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& 
       t = entry ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
       if constexpr (kMode == kAnyHit) return true;
-      if constexpr (kMode == kNearestT) {
-        hit->t = t;
-        return true;
-      }
       n = ob.frame.DirToFrame(entry ? AxisNormal(a0, s0) : AxisNormal(a1, s1));
       break;
     }
@@ -713,10 +688,6 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& 
       t = entry ? t0 : t1;
       if (t <= tmin || t >= tmax) return false;
       if constexpr (kMode == kAnyHit) return true;
-      if constexpr (kMode == kNearestT) {
-        hit->t = t;
-        return true;
-      }
       const bool cap = entry ? (z0 >= c0) : (z1 <= c1);
       const V3 pl = k.ol + t * dl;
       n = ob.frame.DirToFrame(cap ? V3{0, 0, pl.z >= 0 ? 1.0 : -1.0}
@@ -752,10 +723,6 @@ bool IntersectObject(const Prepared& prep, const Object& ob, const OriginConst& 
       if (which < 0 || best >= tmax) return false;
       t = best;
       if constexpr (kMode == kAnyHit) return true;
-      if constexpr (kMode == kNearestT) {
-        hit->t = t;
-        return true;
-      }
       if (which <= 1) {
         n = ob.frame.DirToFrame(which == 0 ? AxisNormal(a0, s0) : AxisNormal(a1, s1));
       } else {
@@ -1949,13 +1916,6 @@ class FrameRenderer {
       if (!anchor_full_[i])
         neighbours_full_[i].count =
             AnchorNeighbours(i, kTilePx, kTilePx, neighbours_full_[i].index);
-    for (const Material& m : prep_.materials)
-      wrap_.push_back(std::clamp(static_cast<double>(m.subsurface), 0.0, 1.0));
-    // Specular cut-off per material: below it max(0, n.h)^shininess < kSpecularCutoff.
-    for (const Material& m : prep_.materials)
-      spec_cut_.push_back(m.specular > 0 && m.shininess > 0
-                              ? std::pow(kSpecularCutoff, 1.0 / m.shininess)
-                              : 0.0);
   }
 
   RenderResult Run(int threads) {
@@ -2418,7 +2378,6 @@ class FrameRenderer {
     for (int j = 0; j < nt; ++j) s->pocc[s->spix[j]] = s->socc[j];
   }
 
-  static V3 FacingNormal(const V3& n, const V3& d) { return Dot(n, d) > 0 ? -n : n; }
 
   const Scene& scene_;
   const RenderOptions& opt_;
@@ -2439,8 +2398,6 @@ class FrameRenderer {
   std::vector<OriginConst> consts_;     // [origin][object]
   std::vector<FConst> fconsts_;         // [origin][object]
   std::vector<PartConst> part_consts_;  // [origin][blob part]
-  std::vector<double> spec_cut_;        // per material
-  std::vector<double> wrap_;            // per material: subsurface wrap in [0, 1]
   std::vector<MaterialF> matf_;         // per material
   std::vector<uint8_t> anchor_full_;    // adaptive-shadow anchors of a full tile
   struct Neighbours {

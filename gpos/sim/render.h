@@ -35,10 +35,12 @@
 // or, for capsules and capsule blob parts, origin `a` with local x along a -> b; an ellipsoid blob
 // part uses BlobPart::pose.
 //
-// Speed: objects are culled per 16x16-pixel tile by their projected bounds (exact bounding-sphere
-// tangents, or box corners), tested front to back with analytic intersections; SdfBlobs are sphere
-// traced over only the parts whose bounding spheres the ray crosses; shadow rays test only the
-// objects near the segment between a tile's surface points and the light. See render_bench.cc.
+// Speed: objects are culled per 16x16-pixel tile by their projected bounds; visibility runs in
+// branch-free float kernels over the tile's rays (depth is then accurate to ~3e-6 relative, a few
+// 1e-5 m at grazing rays); SdfBlobs are sphere traced in double over only the parts whose
+// bounding spheres the ray crosses; shadow rays test only the objects near the cone from the
+// light to the points of one object in one tile, at every other pixel where neighbours agree
+// (adaptive_shadows). See render_bench.cc for the frame times.
 //
 //   RenderOptions opt;
 //   opt.camera = PinholeCamera::FromFov(640, 480, 70.0);

@@ -71,7 +71,7 @@ void AddBody(Scene* s, const Vec3d& feet, double yaw_deg, bool lying, int scrubs
 }
 
 // A hand as a 25-part blob: palm, thenar, 4 fingers and thumb of 3 phalanges, 4 knuckles, wrist,
-// sleeve. `at` = wrist centre, the hand points along `dir` with the palm facing `palm_normal`.
+// sleeve cuff. `at` = wrist centre, the hand points along `dir` with the palm facing `palm_normal`.
 SdfBlob MakeHand(const Vec3d& at, const Vec3d& dir, const Vec3d& palm_normal, double curl,
                  int skin, int glove, int sleeve, int instance) {
   const Vec3d fwd = dir.normalized();
@@ -125,7 +125,7 @@ SdfBlob MakeHand(const Vec3d& at, const Vec3d& dir, const Vec3d& palm_normal, do
     d = (d * std::cos(0.5 * curl) + fwd * 0.3).normalized();
   }
   capsule(at - 0.02 * fwd, at + 0.02 * fwd, 0.028, skin);     // wrist
-  capsule(at - 0.25 * fwd, at - 0.03 * fwd, 0.04, sleeve);   // sleeve
+  capsule(at - 0.07 * fwd, at - 0.03 * fwd, 0.036, sleeve);  // cuff of the sleeve
   return blob;
 }
 
@@ -257,7 +257,7 @@ void BM_RenderScanRoomLike(benchmark::State& state) {
     r = Render(b.scene, o);
     benchmark::DoNotOptimize(r.radiance.data);
   }
-  // Scene statistics: hand sizes on screen (largest bounding-box side, pixels).
+  // Scene statistics: hand sizes on screen (largest bounding-box side, pixels, cuff included).
   double hand_px = 0;
   int hands_seen = 0;
   for (int id = 40; id <= 43; ++id) {

@@ -7,6 +7,7 @@
 #include "gpos/sim/render.h"
 
 #include <cmath>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
@@ -114,6 +115,12 @@ TEST(RenderTest, SphereDepthAndSilhouetteRadius) {
   const double b = ray.dot(Vec3d(0, 0, 2.0));
   const double t = b - std::sqrt(b * b - (4.0 - 0.0625));
   EXPECT_NEAR(DepthAt(r, kCu + 10, kCv - 6), t * ray.z(), kDepthTolM);
+  // Normal there: (p - c) / r, camera frame.
+  const Vec3d n = (t * ray - Vec3d(0, 0, 2.0)) / 0.25;
+  const cv::Vec3f nr = r.normal.at<cv::Vec3f>(kCv - 6, kCu + 10);
+  EXPECT_NEAR(nr[0], n.x(), 1e-4);
+  EXPECT_NEAR(nr[1], n.y(), 1e-4);
+  EXPECT_NEAR(nr[2], n.z(), 1e-4);
 }
 
 TEST(RenderTest, BoxDepthFrontFaceAndRotated) {
@@ -701,6 +708,72 @@ TEST(RenderTest, DistortionMovesObjectsWherePinholeCameraProjects) {
     EXPECT_GT((expected - undistorted).norm(), 5.0);  // the distortion matters here
     EXPECT_LT((centroid - expected).norm(), 0.35) << "ball " << i;
   }
+}
+
+TEST(RenderTest, GantryBoreWallSeenThroughTheOpeningUsesInnerMaterial) {
+  Scene s = SceneWithGrey();
+  Material inner;
+  inner.name = "bore";
+  inner.depth_dropout = 0.9f;  // marks inner-wall pixels in the dropout buffer
+  const int inner_id = s.AddMaterial(inner);
+  s.primitives.push_back(Gantry(Pose(12, Vec3d(0, 0, 3.0)), inner_id));
+  s.AddBox(Translation(0, 0, 5.1), Vec3d(3, 3, 0.1), 0, 9);
+  const RenderResult r = Render(s, Options(320, 240, 60.0));
+  int wall = 0;
+  for (int v = 0; v < 240; ++v)
+    for (int u = 0; u < 320; ++u) {
+      if (r.dropout.at<float>(v, u) != 0.9f) continue;
+      ++wall;
+      // Inner-wall pixels lie inside the gantry's slab (local |z| <= 0.3) at the bore radius.
+      const Vec3d p = Options(320, 240, 60.0).camera.BackProject(Vec2d(u, v), DepthAt(r, u, v));
+      const Vec3d q = Pose(12, Vec3d(0, 0, 3.0)).inverse() * p;
+      EXPECT_NEAR(std::hypot(q.x(), q.y()), 0.4, 2e-3) << u << "," << v;
+      EXPECT_LE(std::abs(q.z()), 0.3 + 1e-3);
+      EXPECT_EQ(InstanceAt(r, u, v), 4);
+    }
+  EXPECT_GT(wall, 200);
+}
+
+TEST(RenderTest, RayCacheGivesTheSameBytes) {
+  const Scene s = BusyScene();
+  RenderOptions o = Options(203, 157, 70.0);
+  o.camera.distortion = {-0.15, 0.03, 0.001, -0.0005, 0.0};
+  const RenderResult plain = Render(s, o);
+  o.rays = std::make_shared<const CameraRays>(o.camera);
+  ASSERT_TRUE(o.rays->Matches(o.camera));
+  const RenderResult cached = Render(s, o);
+  EXPECT_EQ(cv::norm(plain.radiance, cached.radiance, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(plain.depth_m, cached.depth_m, cv::NORM_INF), 0.0);
+  // The cache's rays are PinholeCamera::Ray's.
+  for (const Vec2d& px : {Vec2d(0, 0), Vec2d(101, 77), Vec2d(202, 156)}) {
+    const Vec2d xn = o.rays->Normalized(static_cast<int>(px.x()), static_cast<int>(px.y()));
+    const Vec3d ray = Vec3d(xn.x(), xn.y(), 1.0).normalized();
+    EXPECT_LT((ray - o.camera.Ray(px)).norm(), 1e-9);
+  }
+  // A cache for another camera is ignored.
+  RenderOptions other = o;
+  other.camera.fx *= 1.01;
+  EXPECT_FALSE(o.rays->Matches(other.camera));
+  other.rays = o.rays;
+  RenderOptions fresh = other;
+  fresh.rays = nullptr;
+  EXPECT_EQ(cv::norm(Render(s, other).depth_m, Render(s, fresh).depth_m, cv::NORM_INF), 0.0);
+}
+
+TEST(RenderTest, AdaptiveShadowsAgreeWithFullShadowsAlmostEverywhere) {
+  const Scene s = BusyScene();
+  RenderOptions o = Options(320, 240, 70.0);
+  o.adaptive_shadows = false;
+  const RenderResult full = Render(s, o);
+  o.adaptive_shadows = true;
+  const RenderResult adaptive = Render(s, o);
+  cv::Mat diff;
+  cv::absdiff(full.radiance, adaptive.radiance, diff);
+  cv::Mat grey;
+  cv::cvtColor(diff, grey, cv::COLOR_BGR2GRAY);
+  const int differing = cv::countNonZero(grey > 1e-6);
+  EXPECT_LT(differing, 0.005 * 320 * 240) << differing;
+  EXPECT_EQ(cv::norm(full.depth_m, adaptive.depth_m, cv::NORM_INF), 0.0);
 }
 
 TEST(RenderTest, CastRayIgnoresInstance) {

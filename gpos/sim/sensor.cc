@@ -164,7 +164,8 @@ cv::Mat SimulateColorSensor(const cv::Mat& radiance_linear_bgr, const ColorSenso
         }
       }
       cv::Mat demosaiced;
-      cv::cvtColor(mosaic, demosaiced, cv::COLOR_BayerBG2BGR);
+      cv::cvtColor(mosaic, demosaiced,
+                   opt.demosaic_edge_aware ? cv::COLOR_BayerBG2BGR_EA : cv::COLOR_BayerBG2BGR);
       std::vector<uint8_t> lut(65536);
       for (int k = 0; k < 65536; ++k) lut[k] = quant(k / 65535.0);
       for (int v = 0; v < h; ++v) {

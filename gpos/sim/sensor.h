@@ -12,8 +12,9 @@
 //      the analog gain; read noise is amplified by the gain)
 //   5. white balance: per-channel gains, in R, G, B order
 //   6. Bayer (when `bayer`): the RGGB mosaic (R at pixel (0, 0)) is sampled at 16 bits and
-//      demosaiced by cv::cvtColor (bilinear, COLOR_BayerBG2BGR), which leaves colour fringes at
-//      edges as cheap sensors do; noise (4) is then drawn per photosite only
+//      demosaiced by cv::cvtColor (bilinear COLOR_BayerBG2BGR, or COLOR_BayerBG2BGR_EA when
+//      demosaic_edge_aware), which leaves colour fringes at edges as cheap sensors do; noise (4)
+//      is then drawn per photosite only
 //   7. clip to [0, 1], gamma encode (x^(1/gamma), or the sRGB curve when srgb_curve), round to 8 bits
 //   8. optional JPEG round trip (jpeg_quality 1..100)
 // Output: CV_8UC3, B G R. With no noise, no vignetting, no blur, no Bayer, unit gains and no JPEG
@@ -62,6 +63,7 @@ struct ColorSensorOptions {
   double motion_blur_px = 0.0;        // length of the linear motion-blur kernel, pixels (0 = none)
   double motion_blur_angle_deg = 0.0; // its direction in the image, degrees
   bool bayer = true;         // RGGB mosaic + OpenCV demosaicing
+  bool demosaic_edge_aware = false;  // OpenCV's edge-aware demosaicing (fewer zipper artefacts)
   int jpeg_quality = 0;      // 0 = none, else 1..100 JPEG encode/decode round trip
 
   Status Validate() const;

@@ -172,6 +172,10 @@ TEST(ColorSensorTest, BayerKeepsFlatColourAndFringesEdges) {
       max_chroma = std::max(max_chroma, std::abs(q[2] - q[0]));
     }
   EXPECT_GT(max_chroma, 20);
+  o.demosaic_edge_aware = true;
+  const cv::Mat edge_aware = SimulateColorSensor(step, o, rng);
+  ASSERT_EQ(edge_aware.type(), CV_8UC3);
+  EXPECT_NEAR(edge_aware.at<cv::Vec3b>(16, 4)[1], 0.1 * 255, 1);
   o.bayer = false;
   const cv::Mat plain = SimulateColorSensor(step, o, rng);
   for (int u = 12; u < 19; ++u) {
