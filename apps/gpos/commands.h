@@ -23,5 +23,7 @@ void AddVersionCommand(CLI::App& app);
 void AddRecordCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
+void AddTrainCommand(CLI::App& app);
+void AddEvalCommand(CLI::App& app);
 
 }  // namespace gpos::cli

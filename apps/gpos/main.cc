@@ -44,6 +44,8 @@ int main(int argc, char** argv) {
   gpos::cli::AddSimulateCommand(app);
   gpos::cli::AddRecordCommand(app);
   gpos::cli::AddDemoCommand(app);
+  gpos::cli::AddTrainCommand(app);
+  gpos::cli::AddEvalCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,93 @@
+// apps/gpos/cmd_eval.cc: `gpos eval detector` — the detector's metrics on a twin detect set
+// (definitions in docs/detector.md and gpos/train/detector_metrics.h).
+#include <chrono>
+#include <iostream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "apps/gpos/commands.h"
+#include "gpos/core/json.h"
+#include "gpos/core/progress.h"
+#include "gpos/data/twin.h"
+#include "gpos/stages/detector/hand_detector.h"
+#include "gpos/train/detector_metrics.h"
+
+namespace gpos::cli {
+
+namespace {
+
+struct EvalArgs {
+  std::string data, model, json, sha256;
+  float score_threshold = 0.3f;
+  int threads = 1, batch = 8, limit = -1;
+};
+
+Status RunEvalDetector(const EvalArgs& a) {
+  GPOS_ASSIGN_OR_RETURN(std::vector<data::DetectionSample> samples, data::LoadTwinDetect(a.data));
+  if (samples.empty()) return InvalidArgumentError("eval detector: data set " + a.data + " has no images");
+  if (a.limit >= 0 && static_cast<int>(samples.size()) > a.limit) samples.resize(a.limit);
+  detector::HandDetectorOptions o;
+  o.model_path = a.model;
+  o.expected_sha256 = a.sha256;
+  o.score_threshold = 0.05f;  // low for mAP; the operating point applies in the metrics
+  o.threads = a.threads;
+  GPOS_ASSIGN_OR_RETURN(std::unique_ptr<detector::HandDetector> det, detector::HandDetector::Create(o));
+  std::vector<std::vector<detector::Detection>> dets;
+  ProgressBar bar("eval detector", static_cast<int64_t>(samples.size()), "img");
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < samples.size(); i += a.batch) {
+    std::vector<cv::Mat> imgs;
+    for (size_t k = i; k < std::min(samples.size(), i + a.batch); ++k) {
+      cv::Mat m = cv::imread(samples[k].image_path, cv::IMREAD_COLOR);
+      if (m.empty()) return NotFoundError("eval detector: cannot read image " + samples[k].image_path);
+      imgs.push_back(m);
+    }
+    GPOS_ASSIGN_OR_RETURN(auto d, det->ProcessBatch(imgs));
+    for (auto& x : d) dets.push_back(std::move(x));
+    bar.Tick(static_cast<int64_t>(imgs.size()));
+  }
+  bar.Done();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  train::DetectorMetricsOptions mo;
+  mo.score_threshold = a.score_threshold;
+  GPOS_ASSIGN_OR_RETURN(train::DetectorMetrics m, train::EvaluateDetector(samples, dets, mo));
+  Json j = m.ToJson();
+  j["model"] = {{"path", a.model}, {"sha256", det->sha256()}};
+  j["data"] = a.data;
+  j["score_threshold"] = a.score_threshold;
+  j["seconds"] = secs;
+  std::cout << j.dump(2) << "\n";
+  if (!a.json.empty()) GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, j));
+  return OkStatus();
+}
+
+}  // namespace
+
+void AddEvalCommand(CLI::App& app) {
+  auto* ev = app.add_subcommand("eval", "Evaluate the networks");
+  ev->require_subcommand(1);
+  ev->footer("Example:\n  gpos eval detector --data data/det_val --model models/detector.pt --json runs/eval.json");
+  auto* cmd = ev->add_subcommand("detector", "Hand mAP, angle error, association, patient filter, Det rate");
+  static EvalArgs a;
+  cmd->add_option("--data", a.data, "twin detect set (gpos simulate dataset --task detect)")->required();
+  cmd->add_option("--model", a.model, "detector model (.pt)")->required();
+  cmd->add_option("--json", a.json, "write the metrics here too")->capture_default_str();
+  cmd->add_option("--sha256", a.sha256, "expected sha256 of the model file ('' = do not check)")
+      ->capture_default_str();
+  cmd->add_option("--score-threshold", a.score_threshold,
+                  "operating point for angle/assoc/patient/det_rate (mAP uses every detection >= 0.05)")
+      ->capture_default_str();
+  cmd->add_option("--threads", a.threads, "LibTorch threads")->capture_default_str();
+  cmd->add_option("--batch", a.batch, "images per forward pass")->capture_default_str();
+  cmd->add_option("--limit", a.limit, "evaluate only the first N images (-1: all)")->capture_default_str();
+  cmd->footer(
+      "Example:\n"
+      "  gpos eval detector --data data/det_heldout_dark --model models/detector-1a2b3c4d_20261213.pt "
+      "--json runs/eval_dark.json");
+  cmd->callback([] {
+    if (a.batch <= 0) return Fail(InvalidArgumentError("--batch must be > 0"));
+    Status s = RunEvalDetector(a);
+    if (!s.ok()) Fail(s);
+  });
+}
+
+}  // namespace gpos::cli

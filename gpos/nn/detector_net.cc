@@ -1,0 +1,212 @@
+// gpos/nn/detector_net.cc: detector network and checkpoints (see the header).
+#include "gpos/nn/detector_net.h"
+
+#include <openssl/evp.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+namespace gpos::nn {
+
+namespace {
+constexpr int kCheckpointVersion = 1;
+constexpr const char* kCheckpointFormat = "gpos-detector";
+}  // namespace
+
+Json DetectorNetOptions::ToJson() const { return Json{{"arch", "gpos-centernet-s4-v2"}, {"width", width}}; }
+
+StatusOr<DetectorNetOptions> DetectorNetOptions::FromJson(const Json& j) {
+  DetectorNetOptions o;
+  if (!j.is_object() || !j.contains("width") || !j["width"].is_number_integer())
+    return InvalidArgumentError("detector meta: net.width missing or not an integer");
+  if (j.value("arch", std::string()) != "gpos-centernet-s4-v2")
+    return InvalidArgumentError("detector meta: net.arch must be gpos-centernet-s4-v2, got " +
+                                j.value("arch", std::string("<missing>")));
+  o.width = j["width"].get<int>();
+  if (o.width < 4 || o.width > 256 || o.width % 2 != 0)
+    return InvalidArgumentError("detector meta: net.width must be even in [4, 256], got " +
+                                std::to_string(o.width));
+  return o;
+}
+
+ConvBnReluImpl::ConvBnReluImpl(int in, int out, int stride, int dilation) {
+  conv_ = register_module("conv", torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3)
+                                                        .stride(stride)
+                                                        .padding(dilation)
+                                                        .dilation(dilation)
+                                                        .bias(false)));
+  bn_ = register_module("bn", torch::nn::BatchNorm2d(torch::nn::BatchNorm2dOptions(out)));
+}
+
+torch::Tensor ConvBnReluImpl::forward(torch::Tensor x) { return torch::relu(bn_->forward(conv_->forward(x))); }
+
+DetectorNetImpl::DetectorNetImpl(const DetectorNetOptions& o) : options_(o) {
+  const int w = o.width, w3 = o.width * 3 / 2, w4 = o.width * 2;
+  c1_ = register_module("c1", ConvBnRelu(3, 16, 2));
+  c2a_ = register_module("c2a", ConvBnRelu(16, w, 2));
+  c2b_ = register_module("c2b", ConvBnRelu(w, w));
+  c3a_ = register_module("c3a", ConvBnRelu(w, w3, 2));
+  c3b_ = register_module("c3b", ConvBnRelu(w3, w3));
+  c4a_ = register_module("c4a", ConvBnRelu(w3, w4, 2));
+  c4b_ = register_module("c4b", ConvBnRelu(w4, w4));
+  c4c_ = register_module("c4c", ConvBnRelu(w4, w4, 1, 2));
+  c4d_ = register_module("c4d", ConvBnRelu(w4, w4, 1, 2));
+  auto one = [](int in, int out) { return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 1)); };
+  lat2_ = register_module("lat2", one(w, w));
+  lat3_ = register_module("lat3", one(w3, w));
+  lat4_ = register_module("lat4", one(w4, w));
+  p2_ = register_module("p2", ConvBnRelu(w, w));
+  heat_conv_ = register_module("heat_conv", ConvBnRelu(w, w));
+  reg_conv_ = register_module("reg_conv", ConvBnRelu(w, w));
+  heat_out_ = register_module("heat_out", one(w, 3));
+  reg_out_ = register_module("reg_out", one(w, 16));
+  torch::NoGradGuard no_grad;
+  heat_out_->bias.fill_(-2.19f);  // prior 0.1 (CenterNet)
+  reg_out_->weight.mul_(0.1f);
+  reg_out_->bias.zero_();
+}
+
+torch::Tensor DetectorNetImpl::forward(torch::Tensor x) {
+  x = (x - 110.0) * (1.0 / 64.0);
+  auto up2 = [](const torch::Tensor& t) {
+    return torch::nn::functional::interpolate(
+        t, torch::nn::functional::InterpolateFuncOptions().scale_factor(std::vector<double>{2.0, 2.0}).mode(
+               torch::kNearest));
+  };
+  torch::Tensor f1 = c1_->forward(x);
+  torch::Tensor f2 = c2b_->forward(c2a_->forward(f1));
+  torch::Tensor f3 = c3b_->forward(c3a_->forward(f2));
+  torch::Tensor f4 = c4d_->forward(c4c_->forward(c4b_->forward(c4a_->forward(f3))));
+  torch::Tensor p4 = lat4_->forward(f4);
+  torch::Tensor p3 = lat3_->forward(f3) + up2(p4);
+  torch::Tensor p2 = p2_->forward(lat2_->forward(f2) + up2(p3));
+  torch::Tensor heat = heat_out_->forward(heat_conv_->forward(p2));
+  torch::Tensor reg = reg_out_->forward(reg_conv_->forward(p2));
+  return torch::cat({heat, reg}, 1);
+}
+
+void ToChannelsLast(torch::nn::Module& m) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : m.parameters())
+    if (p.dim() == 4) p.set_data(p.data().contiguous(torch::MemoryFormat::ChannelsLast));
+  for (auto& b : m.buffers())
+    if (b.dim() == 4) b.set_data(b.data().contiguous(torch::MemoryFormat::ChannelsLast));
+}
+
+StatusOr<std::string> Sha256File(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return NotFoundError(path + ": cannot open");
+  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
+  EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr);
+  std::vector<char> buf(1 << 16);
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    if (in.gcount() > 0) EVP_DigestUpdate(ctx, buf.data(), static_cast<size_t>(in.gcount()));
+  }
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  EVP_DigestFinal_ex(ctx, md, &n);
+  EVP_MD_CTX_free(ctx);
+  std::string hex;
+  char b[3];
+  for (unsigned int i = 0; i < n; ++i) {
+    std::snprintf(b, sizeof(b), "%02x", md[i]);
+    hex += b;
+  }
+  return hex;
+}
+
+Status SaveDetectorCheckpoint(const std::string& path, DetectorNet& net, Json meta,
+                              torch::optim::Optimizer* optimizer) {
+  try {
+    meta["format"] = kCheckpointFormat;
+    meta["version"] = kCheckpointVersion;
+    meta["net"] = net->options().ToJson();
+    torch::serialize::OutputArchive ar;
+    torch::serialize::OutputArchive model_ar;
+    net->save(model_ar);
+    ar.write("model", model_ar);
+    if (optimizer) {
+      torch::serialize::OutputArchive opt_ar;
+      optimizer->save(opt_ar);
+      ar.write("optimizer", opt_ar);
+    }
+    ar.write("meta", c10::IValue(meta.dump()));
+    const std::string tmp = path + ".partial";
+    ar.save_to(tmp);
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) return InternalError(path + ": cannot rename from " + tmp + ": " + ec.message());
+    return OkStatus();
+  } catch (...) {
+    return StatusFromCurrentException().WithContext("saving detector checkpoint " + path);
+  }
+}
+
+StatusOr<LoadedDetector> LoadDetectorCheckpoint(const std::string& path,
+                                                const std::string& expected_sha256) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    return NotFoundError("detector model " + path + ": no such file");
+  LoadedDetector out;
+  GPOS_ASSIGN_OR_RETURN(out.sha256, Sha256File(path));
+  if (!expected_sha256.empty() && out.sha256 != expected_sha256)
+    return DataLossError("detector model " + path + ": sha256 " + out.sha256 + ", expected " +
+                         expected_sha256);
+  try {
+    torch::serialize::InputArchive ar;
+    ar.load_from(path);
+    c10::IValue meta_v;
+    if (!ar.try_read("meta", meta_v) || !meta_v.isString())
+      return InvalidArgumentError("detector model " + path + ": no meta string (not a gpos detector checkpoint)");
+    out.meta = Json::parse(meta_v.toStringRef(), nullptr, false);
+    if (out.meta.is_discarded() || !out.meta.is_object())
+      return InvalidArgumentError("detector model " + path + ": meta is not a JSON object");
+    if (out.meta.value("format", std::string()) != kCheckpointFormat)
+      return InvalidArgumentError("detector model " + path + ": meta.format must be gpos-detector");
+    if (out.meta.value("version", -1) != kCheckpointVersion)
+      return InvalidArgumentError("detector model " + path + ": meta.version must be " +
+                                  std::to_string(kCheckpointVersion));
+    auto net_opts = DetectorNetOptions::FromJson(out.meta.value("net", Json()));
+    if (!net_opts.ok()) return net_opts.status().WithContext("detector model " + path);
+    out.net_options = *net_opts;
+    out.net = DetectorNet(out.net_options);
+    torch::serialize::InputArchive model_ar;
+    if (!ar.try_read("model", model_ar))
+      return InvalidArgumentError("detector model " + path + ": no model weights");
+    out.net->load(model_ar);
+    out.net->eval();
+  } catch (...) {
+    return StatusFromCurrentException(StatusCode::kInvalidArgument)
+        .WithContext("detector model " + path + ": not a readable checkpoint");
+  }
+  return out;
+}
+
+StatusOr<Json> LoadDetectorTrainingState(const std::string& path, DetectorNet& net,
+                                         torch::optim::Optimizer& optimizer) {
+  GPOS_ASSIGN_OR_RETURN(LoadedDetector loaded, LoadDetectorCheckpoint(path));
+  if (loaded.net_options.width != net->options().width)
+    return InvalidArgumentError("checkpoint " + path + ": net width " +
+                                std::to_string(loaded.net_options.width) + ", training uses " +
+                                std::to_string(net->options().width));
+  try {
+    torch::serialize::InputArchive ar;
+    ar.load_from(path);
+    torch::serialize::InputArchive model_ar;
+    ar.read("model", model_ar);
+    net->load(model_ar);
+    torch::serialize::InputArchive opt_ar;
+    if (!ar.try_read("optimizer", opt_ar))
+      return InvalidArgumentError("checkpoint " + path +
+                                  ": no optimizer state (a shipped model cannot be resumed)");
+    optimizer.load(opt_ar);
+  } catch (...) {
+    return StatusFromCurrentException(StatusCode::kInvalidArgument).WithContext("resuming from " + path);
+  }
+  return loaded.meta;
+}
+
+}  // namespace gpos::nn

@@ -1,0 +1,361 @@
+// gpos/train/detector_trainer.cc: the detector training loop (see the header).
+#include "gpos/train/detector_trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <thread>
+
+#include "gpos/core/log.h"
+#include "gpos/core/progress.h"
+#include "gpos/data/twin.h"
+#include "gpos/nn/detector_net.h"
+#include "gpos/stages/detector/hand_detector.h"
+#include "gpos/train/detector_augment.h"
+
+namespace gpos::train {
+
+namespace {
+
+constexpr float kDecodeThresholdForMap = 0.05f;
+
+uint64_t Mix(uint64_t a, uint64_t b) {
+  uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull + (a << 6) + (a >> 2));
+  x ^= x >> 31;
+  x *= 0xBF58476D1CE4E5B9ull;
+  x ^= x >> 27;
+  return x;
+}
+
+struct LossParts {
+  torch::Tensor total, heat, off, size, angle, assoc;
+};
+
+LossParts DetectorLoss(const torch::Tensor& out, const torch::Tensor& heat_t, const torch::Tensor& reg_t,
+                       const torch::Tensor& box_m, const torch::Tensor& angle_m, const torch::Tensor& assoc_m) {
+  LossParts l;
+  const torch::Tensor p = torch::sigmoid(out.narrow(1, 0, detector::kNumDetectorClasses)).clamp(1e-4, 1 - 1e-4);
+  const torch::Tensor pos = heat_t.eq(1.0f).to(torch::kFloat);
+  const torch::Tensor neg_w = torch::pow(1 - heat_t, 4) * (1 - pos);
+  const torch::Tensor pos_l = torch::log(p) * torch::pow(1 - p, 2) * pos;
+  const torch::Tensor neg_l = torch::log(1 - p) * torch::pow(p, 2) * neg_w;
+  const torch::Tensor num_pos = pos.sum().clamp_min(1.0);
+  l.heat = -(pos_l.sum() + neg_l.sum()) / num_pos;
+  const torch::Tensor reg = out.narrow(1, 3, detector::kNumRegChannels);
+  auto masked_l1 = [&](int ch, const torch::Tensor& m) {
+    const torch::Tensor d = (reg.narrow(1, ch, 2) - reg_t.narrow(1, ch, 2)).abs() * m;
+    return d.sum() / (2 * m.sum() + 1e-4);
+  };
+  // Box terms: each class over its own channels and cells, normalised by all supervised cells.
+  torch::Tensor off_sum = torch::zeros({}), size_sum = torch::zeros({});
+  for (int c = 0; c < detector::kNumDetectorClasses; ++c) {
+    const torch::Tensor m = box_m.narrow(1, c, 1);
+    const int b = detector::kRegBox + 4 * c;
+    off_sum = off_sum + ((reg.narrow(1, b, 2) - reg_t.narrow(1, b, 2)).abs() * m).sum();
+    size_sum = size_sum + ((reg.narrow(1, b + 2, 2) - reg_t.narrow(1, b + 2, 2)).abs() * m).sum();
+  }
+  const torch::Tensor box_n = 2 * box_m.sum() + 1e-4;
+  l.off = off_sum / box_n;
+  l.size = size_sum / box_n;
+  l.angle = masked_l1(detector::kRegAngle, angle_m);
+  l.assoc = masked_l1(detector::kRegAssoc, assoc_m);
+  l.total = l.heat + l.off + l.size + l.angle + l.assoc;
+  return l;
+}
+
+// Preloaded data: images at the input size + the samples (with original image sizes).
+struct LoadedSet {
+  std::vector<data::DetectionSample> samples;
+  std::vector<TrainSample> prepared;
+};
+
+StatusOr<LoadedSet> LoadSet(const std::vector<std::string>& dirs, int W, int H, int limit, int threads,
+                            const std::string& what) {
+  LoadedSet set;
+  for (const std::string& d : dirs) {
+    GPOS_ASSIGN_OR_RETURN(std::vector<data::DetectionSample> s, data::LoadTwinDetect(d));
+    if (s.empty()) return InvalidArgumentError(what + " " + d + ": no images");
+    set.samples.insert(set.samples.end(), s.begin(), s.end());
+  }
+  if (limit >= 0 && static_cast<int>(set.samples.size()) > limit) set.samples.resize(limit);
+  set.prepared.resize(set.samples.size());
+  std::vector<Status> errors(std::max(1, threads));
+  std::vector<std::thread> pool;
+  ProgressBar bar("load " + what, static_cast<int64_t>(set.samples.size()), "img");
+  for (int t = 0; t < std::max(1, threads); ++t)
+    pool.emplace_back([&, t] {
+      for (size_t i = t; i < set.samples.size(); i += std::max(1, threads)) {
+        auto p = PrepareTrainSample(set.samples[i], W, H);
+        if (!p.ok()) {
+          errors[t] = p.status();
+          return;
+        }
+        set.prepared[i] = std::move(*p);
+        bar.Tick();
+      }
+    });
+  for (auto& th : pool) th.join();
+  bar.Done();
+  for (const Status& e : errors) GPOS_RETURN_IF_ERROR(e);
+  return set;
+}
+
+struct Batch {
+  torch::Tensor images, heat, reg, box_m, angle_m, assoc_m;
+};
+
+Batch MakeBatch(const std::vector<TrainSample>& items, const detector::DetectorCodec& codec) {
+  const auto& c = codec.options();
+  const int64_t n = static_cast<int64_t>(items.size());
+  const int gw = c.grid_width(), gh = c.grid_height();
+  Batch b;
+  b.images = torch::empty({n, c.input_height_px, c.input_width_px, 3}, torch::kUInt8);
+  b.heat = torch::empty({n, detector::kNumDetectorClasses, gh, gw});
+  b.reg = torch::empty({n, detector::kNumRegChannels, gh, gw});
+  b.box_m = torch::empty({n, detector::kNumDetectorClasses, gh, gw});
+  b.angle_m = torch::empty({n, 1, gh, gw});
+  b.assoc_m = torch::empty({n, 1, gh, gw});
+  for (int64_t i = 0; i < n; ++i) {
+    const cv::Mat& img = items[i].image;
+    std::memcpy(b.images[i].data_ptr<uint8_t>(), img.data, img.total() * 3);
+    detector::DetectorTargets t = codec.Encode(items[i].objects);
+    std::memcpy(b.heat[i].data_ptr<float>(), t.heat.data(), t.heat.size() * sizeof(float));
+    std::memcpy(b.reg[i].data_ptr<float>(), t.reg.data(), t.reg.size() * sizeof(float));
+    std::memcpy(b.box_m[i].data_ptr<float>(), t.box_mask.data(), t.box_mask.size() * sizeof(float));
+    std::memcpy(b.angle_m[i].data_ptr<float>(), t.angle_mask.data(), t.angle_mask.size() * sizeof(float));
+    std::memcpy(b.assoc_m[i].data_ptr<float>(), t.assoc_mask.data(), t.assoc_mask.size() * sizeof(float));
+  }
+  b.images = b.images.permute({0, 3, 1, 2}).to(torch::kFloat).contiguous(torch::MemoryFormat::ChannelsLast);
+  return b;
+}
+
+StatusOr<DetectorMetrics> Validate(nn::DetectorNet& net, const LoadedSet& val,
+                                   const detector::DetectorCodec& codec) {
+  net->eval();
+  torch::NoGradGuard no_grad;
+  std::vector<std::vector<detector::Detection>> dets;
+  const auto& c = codec.options();
+  const size_t bs = 8;
+  for (size_t i = 0; i < val.prepared.size(); i += bs) {
+    std::vector<TrainSample> items(val.prepared.begin() + i,
+                                   val.prepared.begin() + std::min(val.prepared.size(), i + bs));
+    Batch b = MakeBatch(items, codec);
+    torch::Tensor out = net->forward(b.images).contiguous();
+    const int64_t per = out.numel() / out.size(0);
+    for (size_t k = 0; k < items.size(); ++k) {
+      const data::DetectionSample& s = val.samples[i + k];
+      auto raw = codec.Decode(out.data_ptr<float>() + per * static_cast<int64_t>(k), kDecodeThresholdForMap, 200);
+      dets.push_back(detector::FinishDetections(raw, static_cast<double>(s.width) / c.input_width_px,
+                                                static_cast<double>(s.height) / c.input_height_px, 0.5, 100));
+    }
+  }
+  net->train();
+  return EvaluateDetector(val.samples, dets);
+}
+
+class JsonlLog {
+ public:
+  explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {}
+  bool ok() const { return static_cast<bool>(out_); }
+  void Write(const Json& j) {
+    out_ << j.dump() << "\n";
+    out_.flush();
+  }
+
+ private:
+  std::ofstream out_;
+};
+
+}  // namespace
+
+Status TrainDetectorOptions::Validate() const {
+  if (data_dirs.empty()) return InvalidArgumentError("train detector: --data is required");
+  if (out.empty()) return InvalidArgumentError("train detector: --out is required");
+  if (epochs <= 0) return InvalidArgumentError("train detector: --epochs must be > 0, got " + std::to_string(epochs));
+  if (batch <= 0) return InvalidArgumentError("train detector: --batch must be > 0, got " + std::to_string(batch));
+  if (!(lr > 0) || lr > 1) return InvalidArgumentError("train detector: --lr must be in (0, 1]");
+  if (threads <= 0) return InvalidArgumentError("train detector: --threads must be > 0");
+  if (net_width < 4 || net_width % 2 != 0)
+    return InvalidArgumentError("train detector: --width must be even and >= 4");
+  detector::DetectorCodecOptions c;
+  c.input_width_px = input_width_px;
+  c.input_height_px = input_height_px;
+  return c.Validate().WithContext("train detector: --input");
+}
+
+StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
+  GPOS_RETURN_IF_ERROR(o.Validate());
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  TrainDetectorResult result;
+  try {
+    torch::set_num_threads(o.threads);
+    torch::manual_seed(o.seed);
+    detector::DetectorCodecOptions copt;
+    copt.input_width_px = o.input_width_px;
+    copt.input_height_px = o.input_height_px;
+    detector::DetectorCodec codec(copt);
+
+    GPOS_ASSIGN_OR_RETURN(LoadedSet train,
+                          LoadSet(o.data_dirs, copt.input_width_px, copt.input_height_px, o.max_train_images,
+                                  o.threads, "training set"));
+    LoadedSet val;
+    if (!o.val_dir.empty()) {
+      GPOS_ASSIGN_OR_RETURN(val, LoadSet({o.val_dir}, copt.input_width_px, copt.input_height_px,
+                                         o.max_val_images, o.threads, "validation set"));
+    }
+
+    nn::DetectorNetOptions nopt;
+    nopt.width = o.net_width;
+    nn::DetectorNet net(nopt);
+    nn::ToChannelsLast(*net);
+    net->train();
+    torch::optim::AdamW opt(net->parameters(),
+                            torch::optim::AdamWOptions(o.lr).weight_decay(o.weight_decay));
+    int start_epoch = 0;
+    int64_t step = 0;
+    double prior_seconds = 0;
+    if (!o.resume.empty()) {
+      GPOS_ASSIGN_OR_RETURN(Json meta, nn::LoadDetectorTrainingState(o.resume, net, opt));
+      auto codec_meta = detector::CodecOptionsFromJson(meta.value("codec", Json()));
+      if (!codec_meta.ok()) return codec_meta.status().WithContext("resume " + o.resume);
+      if (codec_meta->input_width_px != copt.input_width_px || codec_meta->input_height_px != copt.input_height_px)
+        return InvalidArgumentError("resume " + o.resume + ": checkpoint input size " +
+                                    std::to_string(codec_meta->input_width_px) + "x" +
+                                    std::to_string(codec_meta->input_height_px) + " differs from --input");
+      start_epoch = meta.value("epoch", 0);
+      step = meta.value("step", int64_t{0});
+      prior_seconds = meta.value("train_seconds", 0.0);
+      Log()->info("resumed from {}: epoch {}, step {}", o.resume, start_epoch, step);
+      nn::ToChannelsLast(*net);
+    }
+
+    const int64_t n = static_cast<int64_t>(train.prepared.size());
+    const int64_t steps_per_epoch = std::max<int64_t>(1, n / o.batch);
+    const int64_t total_steps = steps_per_epoch * o.epochs;
+    const int64_t warmup = std::max<int64_t>(1, static_cast<int64_t>(o.warmup_frac * total_steps));
+    auto lr_at = [&](int64_t s) {
+      if (s < warmup) return o.lr * (0.1 + 0.9 * static_cast<double>(s) / warmup);
+      const double t = static_cast<double>(s - warmup) / std::max<int64_t>(1, total_steps - warmup);
+      return o.lr * (0.02 + 0.98 * 0.5 * (1 + std::cos(3.14159265358979 * std::min(1.0, t))));
+    };
+    const std::string log_path = o.log_path.empty() ? o.out + ".log.jsonl" : o.log_path;
+    {
+      std::error_code ec;
+      const auto parent = std::filesystem::path(o.out).parent_path();
+      if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+    }
+    JsonlLog log(log_path);
+    if (!log.ok()) return InvalidArgumentError("train detector: cannot open log " + log_path);
+    Json base_meta = {{"codec", detector::CodecOptionsToJson(copt)},
+                      {"seed", o.seed},
+                      {"train_data", o.data_dirs},
+                      {"train_images", n},
+                      {"val_data", o.val_dir},
+                      {"hyper", {{"epochs", o.epochs}, {"batch", o.batch}, {"lr", o.lr},
+                                 {"weight_decay", o.weight_decay}, {"augment", o.augment},
+                                 {"threads", o.threads}}},
+                      {"preprocess", {{"color", "BGR"}, {"range", "0..255, normalised inside the net"},
+                                      {"resize", "INTER_AREA to the input size"}}}};
+    log.Write({{"type", "start"}, {"meta", base_meta}, {"start_epoch", start_epoch}, {"step", step}});
+    auto save = [&](int epoch_done, const std::optional<DetectorMetrics>& m) -> Status {
+      Json meta = base_meta;
+      meta["epoch"] = epoch_done;
+      meta["step"] = step;
+      meta["train_seconds"] = prior_seconds + elapsed_s();
+      if (m) meta["val"] = m->ToJson();
+      GPOS_RETURN_IF_ERROR(nn::SaveDetectorCheckpoint(o.out, net, meta, &opt));
+      return nn::SaveDetectorCheckpoint(o.out + ".weights.pt", net, meta, nullptr);
+    };
+
+    AugmentOptions aug;
+    bool stop = false;
+    int epoch = start_epoch;
+    for (; epoch < o.epochs && !stop; ++epoch) {
+      std::vector<int64_t> order(n);
+      std::iota(order.begin(), order.end(), 0);
+      std::mt19937_64 order_rng(Mix(o.seed, 1000 + epoch));
+      std::shuffle(order.begin(), order.end(), order_rng);
+      ProgressBar bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(o.epochs), steps_per_epoch, "step");
+      double epoch_loss = 0;
+      int64_t epoch_steps = 0;
+      for (int64_t s = 0; s < steps_per_epoch; ++s) {
+        std::vector<TrainSample> items;
+        for (int64_t k = 0; k < o.batch; ++k) {
+          const int64_t idx = order[(s * o.batch + k) % n];
+          if (o.augment) {
+            std::mt19937_64 rng(Mix(Mix(o.seed, epoch), idx));
+            items.push_back(Augment(train.prepared[idx], aug, rng));
+          } else {
+            items.push_back(train.prepared[idx]);
+          }
+        }
+        Batch b = MakeBatch(items, codec);
+        const double lr = lr_at(step);
+        for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+        opt.zero_grad();
+        torch::Tensor out = net->forward(b.images);
+        LossParts l = DetectorLoss(out, b.heat, b.reg, b.box_m, b.angle_m, b.assoc_m);
+        l.total.backward();
+        torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
+        opt.step();
+        ++step;
+        const double loss = l.total.item<double>();
+        if (!std::isfinite(loss)) return InternalError("train detector: loss is not finite at step " + std::to_string(step));
+        result.step_losses.push_back(loss);
+        epoch_loss += loss;
+        ++epoch_steps;
+        char suffix[96];
+        std::snprintf(suffix, sizeof(suffix), "loss %.3f  lr %.2e", loss, lr);
+        bar.SetSuffix(suffix);
+        bar.Tick();
+        if (step % o.log_every_steps == 0)
+          log.Write({{"type", "step"}, {"epoch", epoch}, {"step", step}, {"loss", loss},
+                     {"heat", l.heat.item<double>()}, {"off", l.off.item<double>()},
+                     {"size", l.size.item<double>()}, {"angle", l.angle.item<double>()},
+                     {"assoc", l.assoc.item<double>()}, {"lr", lr}, {"elapsed_s", elapsed_s()}});
+        if ((o.max_steps >= 0 && step >= o.max_steps) ||
+            (o.max_minutes > 0 && elapsed_s() > o.max_minutes * 60)) {
+          stop = true;
+          break;
+        }
+      }
+      bar.Done();
+      const bool epoch_complete = !stop;
+      log.Write({{"type", "epoch"}, {"epoch", epoch + 1}, {"complete", epoch_complete},
+                 {"mean_loss", epoch_loss / std::max<int64_t>(1, epoch_steps)}, {"step", step},
+                 {"elapsed_s", elapsed_s()}});
+      std::optional<DetectorMetrics> m;
+      const bool last = epoch + 1 == o.epochs || stop;
+      if (!val.samples.empty() && ((epoch + 1) % o.val_every_epochs == 0 || last)) {
+        GPOS_ASSIGN_OR_RETURN(DetectorMetrics vm, Validate(net, val, codec));
+        m = vm;
+        result.last_val = vm;
+        Json j = vm.ToJson();
+        j["type"] = "val";
+        j["epoch"] = epoch + 1;
+        j["step"] = step;
+        log.Write(j);
+        Log()->info("epoch {}: val hand_map50 {:.3f} map50_95 {:.3f} angle_mae {:.1f} assoc {:.3f} det {:.3f}",
+                    epoch + 1, vm.hand_map50, vm.hand_map50_95, vm.angle_mae_deg, vm.assoc_acc, vm.det_rate);
+      }
+      // An interrupted epoch is saved as not done (a resume restarts it with the same order).
+      GPOS_RETURN_IF_ERROR(save(epoch_complete ? epoch + 1 : epoch, m));
+      if (epoch_complete) result.epochs_done = epoch + 1 - start_epoch;
+    }
+    result.steps = step;
+    result.seconds = elapsed_s();
+    log.Write({{"type", "end"}, {"step", step}, {"elapsed_s", result.seconds}});
+  } catch (...) {
+    return StatusFromCurrentException().WithContext("train detector");
+  }
+  return result;
+}
+
+}  // namespace gpos::train

@@ -1,0 +1,68 @@
+// gpos/train/detector_trainer.h: `gpos train detector` — trains the detector of gpos/nn on twin
+// detect sets (gpos simulate dataset --task detect).
+//
+// Each epoch visits every training image once in an order drawn from (seed, epoch); each image is
+// augmented (detector_augment.h) with an RNG drawn from (seed, epoch, index), so a run is
+// reproducible from its seed and a resumed run continues exactly where it stopped. Loss: CenterNet
+// focal loss on the class heat + L1 on offset, log size, (sin, cos) and the association vector
+// (normalised, hands with a labelled owner). AdamW, linear warm-up then cosine decay.
+//
+// Files: `out` is the training checkpoint (model + optimizer + meta, written atomically after every
+// epoch and at the end), `out` with ".weights.pt" appended holds the model and meta only (what we
+// ship), and the JSON-lines log (default `out` + ".log.jsonl") gets one line per `log_every` steps,
+// per epoch and per validation.
+//
+//   TrainDetectorOptions o;
+//   o.data_dirs = {"data/det_train"};
+//   o.val_dir = "data/det_val";
+//   o.out = "runs/det/detector.ckpt";
+//   GPOS_ASSIGN_OR_RETURN(TrainDetectorResult r, TrainDetector(o));
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "gpos/core/status.h"
+#include "gpos/train/detector_metrics.h"
+
+namespace gpos::train {
+
+struct TrainDetectorOptions {
+  std::vector<std::string> data_dirs;  // twin detect sets
+  std::string val_dir;                 // "" = no validation
+  std::string out;                     // training checkpoint path
+  std::string resume;                  // checkpoint to continue from, "" = fresh
+  std::string log_path;                // "" = out + ".log.jsonl"
+  int epochs = 30;
+  int batch = 16;
+  double lr = 2e-3;
+  double weight_decay = 1e-4;
+  double warmup_frac = 0.03;  // share of the steps with a linear warm-up
+  uint64_t seed = 0;
+  int threads = 2;
+  int input_width_px = 320, input_height_px = 240;
+  int net_width = 32;
+  int val_every_epochs = 1;
+  int max_val_images = 300;
+  int log_every_steps = 10;
+  int64_t max_steps = -1;      // stop after this many steps in total (smoke tests), -1 = no limit
+  double max_minutes = 0;      // stop (and save) after this wall time, 0 = no limit
+  int max_train_images = -1;   // use only the first N training images, -1 = all
+  bool augment = true;
+  bool quiet = false;          // no progress bar
+  Status Validate() const;
+};
+
+struct TrainDetectorResult {
+  int64_t steps = 0;
+  int epochs_done = 0;
+  std::vector<double> step_losses;  // total loss of every step of this run
+  double seconds = 0;
+  std::optional<DetectorMetrics> last_val;
+};
+
+StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& options);
+
+}  // namespace gpos::train
