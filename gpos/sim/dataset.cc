@@ -42,11 +42,15 @@ Json Kp2dJson(const HandTruth& h) {
   return kp;
 }
 
-// Renders frames [0, n) on `threads` threads, calling `sink(i, frame)` in index order.
+// Renders frames [first, first + n) on `threads` threads. `files(i, frame)` runs on the worker that
+// rendered frame i (image encoding and writing, which dominate a serial loop otherwise); then
+// `sink(i, spec, frame)` runs on the calling thread in index order (indexes, JSON).
+using FrameFiles = std::function<Status(int, const SimFrame&)>;
 template <typename Sink>
 Status RenderFrames(const DatasetOptions& o, int first, int n, const std::function<SceneSpec(int, Rng&)>& make,
-                    Sink&& sink) {
+                    const FrameFiles& files, Sink&& sink) {
   std::vector<std::optional<std::pair<SceneSpec, SimFrame>>> slots(n);
+  std::vector<Status> errors(n);
   std::atomic<int> next{0};
   auto worker = [&] {
     for (int k = next++; k < n; k = next++) {
@@ -55,6 +59,7 @@ Status RenderFrames(const DatasetOptions& o, int first, int n, const std::functi
       SceneSpec spec = make(i, rng);
       Rng sensor = rng.Fork(0xC0FFEE);
       SimFrame f = RenderSimFrame(spec, i, Timestamp::FromSeconds(i / 30.0), sensor, 1);
+      if (files) errors[k] = files(i, f);
       slots[k] = std::make_pair(std::move(spec), std::move(f));
     }
   };
@@ -62,7 +67,10 @@ Status RenderFrames(const DatasetOptions& o, int first, int n, const std::functi
   for (int t = 1; t < o.threads; ++t) pool.emplace_back(worker);
   worker();
   for (auto& t : pool) t.join();
-  for (int k = 0; k < n; ++k) GPOS_RETURN_IF_ERROR(sink(first + k, slots[k]->first, slots[k]->second));
+  for (int k = 0; k < n; ++k) {
+    GPOS_RETURN_IF_ERROR(errors[k]);
+    GPOS_RETURN_IF_ERROR(sink(first + k, slots[k]->first, slots[k]->second));
+  }
   return OkStatus();
 }
 
@@ -193,7 +201,8 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
     if (fixed_camera) s.room.camera = *fixed_camera;
     return s;
   };
-  const int chunk = std::max(4, 4 * o.threads);
+  // Frames rendered between two ordered hand-offs: large enough that uneven frame times even out.
+  const int chunk = std::max(8, 16 * o.threads);
 
   if (o.task == DatasetTask::kDetect || o.task == DatasetTask::kBenchmark) {
     bool detect = o.task == DatasetTask::kDetect;
@@ -204,12 +213,15 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
     int ann_id = 1;
     for (int first = 0; first < o.count; first += chunk) {
       int n = std::min(chunk, o.count - first);
-      GPOS_RETURN_IF_ERROR(RenderFrames(o, first, n, make, [&](int i, const SceneSpec& spec, const SimFrame& f) -> Status {
+      FrameFiles files = [&](int i, const SimFrame& f) -> Status {
+        const std::string name = Name6(i) + ".png";
+        GPOS_RETURN_IF_ERROR(WritePng(dir / (detect ? "images" : "color") / name, f.frame.color));
+        GPOS_RETURN_IF_ERROR(WritePng(dir / "depth" / name, f.frame.depth));
+        return WritePng(dir / "masks" / name, f.instance);
+      };
+      GPOS_RETURN_IF_ERROR(RenderFrames(o, first, n, make, files, [&](int i, const SceneSpec& spec, const SimFrame& f) -> Status {
         std::string name = Name6(i) + ".png";
         std::string img = std::string(detect ? "images/" : "color/") + name;
-        GPOS_RETURN_IF_ERROR(WritePng(dir / img, f.frame.color));
-        GPOS_RETURN_IF_ERROR(WritePng(dir / "depth" / name, f.frame.depth));
-        GPOS_RETURN_IF_ERROR(WritePng(dir / "masks" / name, f.instance));
         const FrameTruth& t = f.truth;
         for (const HandTruth& h : t.hands) sizes.push_back(h.hand_size_px);
         stats.hands += static_cast<int>(t.hands.size());
@@ -288,7 +300,7 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
     std::ofstream labels(dir / "labels.jsonl");
     int written = 0, ok_written = 0;
     for (int first = 0; written < o.count; first += chunk) {
-      GPOS_RETURN_IF_ERROR(RenderFrames(o, first, chunk, make, [&](int i, const SceneSpec& spec, const SimFrame& f) -> Status {
+      GPOS_RETURN_IF_ERROR(RenderFrames(o, first, chunk, make, nullptr, [&](int i, const SceneSpec& spec, const SimFrame& f) -> Status {
         stats.frames++;
         for (size_t hi = 0; hi < f.truth.hands.size() && written < o.count; ++hi) {
           const HandTruth& h = f.truth.hands[hi];
