@@ -1,6 +1,7 @@
 // gpos/sim/twin.cc: rendering a sampled scene into an RGB-D frame with exact ground truth.
 #include "gpos/sim/twin.h"
 
+#include <memory>
 #include <algorithm>
 #include <cmath>
 
@@ -109,6 +110,11 @@ SimFrame RenderSimFrame(const SceneSpec& spec, FrameId id, Timestamp t, Rng& sen
   ro.world_from_camera = T_world_cam;
   ro.shadows = true;
   ro.threads = threads;
+  // Scenarios and benchmark sets keep one camera for every frame: undistort its rays once per
+  // thread (bit-identical to computing them, render.h).
+  thread_local std::shared_ptr<const CameraRays> rays;
+  if (!rays || !rays->Matches(cam)) rays = std::make_shared<const CameraRays>(cam);
+  ro.rays = rays;
   RenderResult rr = Render(built.scene, ro);
 
   ColorSensorOptions co = room.color_sensor;
