@@ -219,6 +219,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     torch::optim::AdamW opt(net->parameters(),
                             torch::optim::AdamWOptions(o.lr).weight_decay(o.weight_decay));
     int start_epoch = 0;
+    int64_t start_epoch_step = 0;  // steps of start_epoch already done (a run stopped mid-epoch)
     int64_t step = 0;
     double prior_seconds = 0;
     if (!o.resume.empty()) {
@@ -230,6 +231,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
                                     std::to_string(codec_meta->input_width_px) + "x" +
                                     std::to_string(codec_meta->input_height_px) + " differs from --input");
       start_epoch = meta.value("epoch", 0);
+      start_epoch_step = meta.value("epoch_step", int64_t{0});
       step = meta.value("step", int64_t{0});
       prior_seconds = meta.value("train_seconds", 0.0);
       Log()->info("resumed from {}: epoch {}, step {}", o.resume, start_epoch, step);
@@ -264,9 +266,11 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
                       {"preprocess", {{"color", "BGR"}, {"range", "0..255, normalised inside the net"},
                                       {"resize", "INTER_AREA to the input size"}}}};
     log.Write({{"type", "start"}, {"meta", base_meta}, {"start_epoch", start_epoch}, {"step", step}});
-    auto save = [&](int epoch_done, const std::optional<DetectorMetrics>& m) -> Status {
+    // epoch: the epoch to continue with; epoch_step: its steps already done.
+    auto save = [&](int epoch_next, int64_t epoch_step, const std::optional<DetectorMetrics>& m) -> Status {
       Json meta = base_meta;
-      meta["epoch"] = epoch_done;
+      meta["epoch"] = epoch_next;
+      meta["epoch_step"] = epoch_step;
       meta["step"] = step;
       meta["train_seconds"] = prior_seconds + elapsed_s();
       if (m) meta["val"] = m->ToJson();
@@ -285,7 +289,10 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
       ProgressBar bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(o.epochs), steps_per_epoch, "step");
       double epoch_loss = 0;
       int64_t epoch_steps = 0;
-      for (int64_t s = 0; s < steps_per_epoch; ++s) {
+      const int64_t first_s = epoch == start_epoch ? start_epoch_step : 0;
+      if (first_s > 0) bar.Tick(first_s);
+      int64_t s = first_s;
+      for (; s < steps_per_epoch; ++s) {
         std::vector<TrainSample> items;
         for (int64_t k = 0; k < o.batch; ++k) {
           const int64_t idx = order[(s * o.batch + k) % n];
@@ -323,11 +330,12 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
         if ((o.max_steps >= 0 && step >= o.max_steps) ||
             (o.max_minutes > 0 && elapsed_s() > o.max_minutes * 60)) {
           stop = true;
+          ++s;
           break;
         }
       }
       bar.Done();
-      const bool epoch_complete = !stop;
+      const bool epoch_complete = s >= steps_per_epoch;
       log.Write({{"type", "epoch"}, {"epoch", epoch + 1}, {"complete", epoch_complete},
                  {"mean_loss", epoch_loss / std::max<int64_t>(1, epoch_steps)}, {"step", step},
                  {"elapsed_s", elapsed_s()}});
@@ -345,8 +353,9 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
         Log()->info("epoch {}: val hand_map50 {:.3f} map50_95 {:.3f} angle_mae {:.1f} assoc {:.3f} det {:.3f}",
                     epoch + 1, vm.hand_map50, vm.hand_map50_95, vm.angle_mae_deg, vm.assoc_acc, vm.det_rate);
       }
-      // An interrupted epoch is saved as not done (a resume restarts it with the same order).
-      GPOS_RETURN_IF_ERROR(save(epoch_complete ? epoch + 1 : epoch, m));
+      // An interrupted epoch is saved with its steps done; a resume continues it in the same order
+      // with the same augmentations, so the result equals an uninterrupted run.
+      GPOS_RETURN_IF_ERROR(save(epoch_complete ? epoch + 1 : epoch, epoch_complete ? 0 : s, m));
       if (epoch_complete) result.epochs_done = epoch + 1 - start_epoch;
     }
     result.steps = step;

@@ -1,0 +1,168 @@
+// Detector training: a tiny run on a generated twin set learns (its loss falls when it overfits a
+// few images), is reproducible from its seed, resumes exactly, and writes checkpoints that the
+// runtime stage loads. Kept to seconds: 160x128 input, width 8.
+#include "gpos/train/detector_trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+
+#include "gpos/nn/detector_net.h"
+#include "gpos/sim/dataset.h"
+#include "gpos/stages/detector/hand_detector.h"
+#include "gpos/testing/status_matchers.h"
+
+namespace gpos::train {
+namespace {
+namespace fs = std::filesystem;
+using ::gpos::testing::StatusIs;
+using ::testing::HasSubstr;
+
+// One small detect set shared by the tests of this file.
+const std::string& SmallSet() {
+  static const std::string* dir = [] {
+    auto* d = new std::string((fs::temp_directory_path() / ("gpos_train_test_" + std::to_string(::getpid()))).string());
+    sim::DatasetOptions o;
+    o.task = sim::DatasetTask::kDetect;
+    o.count = 4;
+    o.seed = 5;
+    o.out = *d + "/det";
+    o.quiet = true;
+    o.overwrite = true;
+    o.domain.width_px = 320;
+    o.domain.height_px = 240;
+    auto s = sim::WriteDataset(o);
+    if (!s.ok()) ADD_FAILURE() << s.status().ToString();
+    return d;
+  }();
+  return *dir;
+}
+
+TrainDetectorOptions Tiny(const std::string& out) {
+  TrainDetectorOptions o;
+  o.data_dirs = {SmallSet() + "/det"};
+  o.out = out;
+  o.epochs = 1;
+  o.batch = 2;
+  o.lr = 5e-3;
+  o.seed = 3;
+  o.threads = 1;
+  o.input_width_px = 160;
+  o.input_height_px = 128;
+  o.net_width = 8;
+  o.quiet = true;
+  return o;
+}
+
+std::vector<float> Weights(const std::string& path) {
+  auto m = nn::LoadDetectorCheckpoint(path);
+  EXPECT_TRUE(m.ok()) << m.status().ToString();
+  std::vector<float> w;
+  for (const auto& p : m->net->parameters()) {
+    auto c = p.contiguous();
+    w.insert(w.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  }
+  return w;
+}
+
+TEST(DetectorTrainerTest, LossFallsWhenOverfittingFourImages) {
+  ::gpos::testing::TempDir tmp;
+  TrainDetectorOptions o = Tiny(tmp.str() + "/det.ckpt");
+  o.epochs = 30;
+  o.augment = false;
+  GPOS_ASSERT_OK_AND_ASSIGN(TrainDetectorResult r, TrainDetector(o));
+  ASSERT_EQ(r.step_losses.size(), 60u);
+  const double first = (r.step_losses[0] + r.step_losses[1]) / 2;
+  const double last = (r.step_losses[58] + r.step_losses[59]) / 2;
+  EXPECT_LT(last, 0.5 * first) << "first " << first << " last " << last;
+  EXPECT_TRUE(fs::exists(o.out));
+  EXPECT_TRUE(fs::exists(o.out + ".weights.pt"));
+  EXPECT_FALSE(fs::exists(o.out + ".partial"));
+  // The JSON-lines log: a start line, step lines, one epoch line per epoch, an end line.
+  std::ifstream log(o.out + ".log.jsonl");
+  int epochs = 0, starts = 0, ends = 0;
+  for (std::string line; std::getline(log, line);) {
+    Json j = Json::parse(line);
+    epochs += j["type"] == "epoch";
+    starts += j["type"] == "start";
+    ends += j["type"] == "end";
+  }
+  EXPECT_EQ(starts, 1);
+  EXPECT_EQ(epochs, 30);
+  EXPECT_EQ(ends, 1);
+}
+
+TEST(DetectorTrainerTest, SameSeedSameWeightsAndResumeContinuesExactly) {
+  ::gpos::testing::TempDir tmp;
+  TrainDetectorOptions a = Tiny(tmp.str() + "/a.ckpt");
+  a.epochs = 2;
+  GPOS_ASSERT_OK(TrainDetector(a).status());
+  TrainDetectorOptions b = Tiny(tmp.str() + "/b.ckpt");
+  b.epochs = 2;
+  GPOS_ASSERT_OK(TrainDetector(b).status());
+  EXPECT_EQ(Weights(a.out), Weights(b.out));
+
+  // Stopped after 1, 2 (an epoch boundary) or 3 steps (mid-epoch), then resumed: the same weights
+  // as two epochs straight.
+  for (int stop_after : {1, 2, 3}) {
+    TrainDetectorOptions c = Tiny(tmp.str() + "/c" + std::to_string(stop_after) + ".ckpt");
+    c.epochs = 2;
+    c.max_steps = stop_after;
+    GPOS_ASSERT_OK(TrainDetector(c).status());
+    TrainDetectorOptions d = c;
+    d.max_steps = -1;
+    d.resume = c.out;
+    GPOS_ASSERT_OK_AND_ASSIGN(TrainDetectorResult r, TrainDetector(d));
+    EXPECT_EQ(r.steps, 4) << "stopped after " << stop_after;
+    EXPECT_EQ(Weights(d.out), Weights(a.out)) << "stopped after " << stop_after;
+  }
+}
+
+TEST(DetectorTrainerTest, ShippedWeightsLoadInTheRuntimeStage) {
+  ::gpos::testing::TempDir tmp;
+  TrainDetectorOptions o = Tiny(tmp.str() + "/det.ckpt");
+  GPOS_ASSERT_OK(TrainDetector(o).status());
+  detector::HandDetectorOptions ho;
+  ho.model_path = o.out + ".weights.pt";
+  GPOS_ASSERT_OK_AND_ASSIGN(auto det, detector::HandDetector::Create(ho));
+  EXPECT_EQ(det->codec().input_width_px, 160);
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(90, 100, 110));
+  GPOS_ASSERT_OK(det->Process(img).status());
+  // A shipped (weights-only) file cannot be resumed.
+  TrainDetectorOptions r = o;
+  r.resume = o.out + ".weights.pt";
+  r.epochs = 2;
+  EXPECT_THAT(TrainDetector(r).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("no optimizer state")));
+}
+
+TEST(DetectorTrainerTest, BadOptionsAndDataAreNamed) {
+  ::gpos::testing::TempDir tmp;
+  TrainDetectorOptions o = Tiny(tmp.str() + "/x.ckpt");
+  o.data_dirs = {tmp.str() + "/missing"};
+  EXPECT_THAT(TrainDetector(o).status(), StatusIs(StatusCode::kNotFound, HasSubstr("missing")));
+  o = Tiny(tmp.str() + "/x.ckpt");
+  o.input_width_px = 150;
+  EXPECT_THAT(TrainDetector(o).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("150x128")));
+  o = Tiny(tmp.str() + "/x.ckpt");
+  o.batch = 0;
+  EXPECT_THAT(TrainDetector(o).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--batch")));
+}
+
+TEST(DetectorCheckpointTest, MissingWrongAndTamperedFilesAreRefused) {
+  ::gpos::testing::TempDir tmp;
+  EXPECT_THAT(nn::LoadDetectorCheckpoint(tmp.str() + "/none.pt").status(), StatusIs(StatusCode::kNotFound, HasSubstr("none.pt")));
+  const std::string junk = tmp.str() + "/junk.pt";
+  std::ofstream(junk) << "not a checkpoint";
+  EXPECT_THAT(nn::LoadDetectorCheckpoint(junk).status(),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("junk.pt")));
+  nn::DetectorNet net(nn::DetectorNetOptions{8});
+  const std::string good = tmp.str() + "/good.pt";
+  GPOS_ASSERT_OK(nn::SaveDetectorCheckpoint(good, net, Json::object()));
+  EXPECT_THAT(nn::LoadDetectorCheckpoint(good, std::string(64, '0')).status(),
+              StatusIs(StatusCode::kDataLoss, HasSubstr("sha256")));
+}
+
+}  // namespace
+}  // namespace gpos::train
