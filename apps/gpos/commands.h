@@ -25,5 +25,6 @@ void AddSimulateCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
+void AddExportCommand(CLI::App& app);
 
 }  // namespace gpos::cli

@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   gpos::cli::AddDemoCommand(app);
   gpos::cli::AddTrainCommand(app);
   gpos::cli::AddEvalCommand(app);
+  gpos::cli::AddExportCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,7 +1,8 @@
 // gpos/nn/detector_net.cc: detector network and checkpoints (see the header).
 #include "gpos/nn/detector_net.h"
 
-#include <openssl/evp.h>
+#include "gpos/core/checksum.h"
+
 
 #include <cstdio>
 #include <filesystem>
@@ -93,29 +94,6 @@ void ToChannelsLast(torch::nn::Module& m) {
     if (p.dim() == 4) p.set_data(p.data().contiguous(torch::MemoryFormat::ChannelsLast));
   for (auto& b : m.buffers())
     if (b.dim() == 4) b.set_data(b.data().contiguous(torch::MemoryFormat::ChannelsLast));
-}
-
-StatusOr<std::string> Sha256File(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFoundError(path + ": cannot open");
-  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
-  EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr);
-  std::vector<char> buf(1 << 16);
-  while (in) {
-    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    if (in.gcount() > 0) EVP_DigestUpdate(ctx, buf.data(), static_cast<size_t>(in.gcount()));
-  }
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int n = 0;
-  EVP_DigestFinal_ex(ctx, md, &n);
-  EVP_MD_CTX_free(ctx);
-  std::string hex;
-  char b[3];
-  for (unsigned int i = 0; i < n; ++i) {
-    std::snprintf(b, sizeof(b), "%02x", md[i]);
-    hex += b;
-  }
-  return hex;
 }
 
 Status SaveDetectorCheckpoint(const std::string& path, DetectorNet& net, Json meta,

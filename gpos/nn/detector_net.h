@@ -89,7 +89,5 @@ StatusOr<Json> LoadDetectorTrainingState(const std::string& path, DetectorNet& n
 // convolutions on this CPU, PERF-NOTES.md). Feed it channels_last inputs too.
 void ToChannelsLast(torch::nn::Module& m);
 
-// Lower-case hex sha256 of a file's bytes.
-StatusOr<std::string> Sha256File(const std::string& path);
 
 }  // namespace gpos::nn

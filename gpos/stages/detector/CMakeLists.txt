@@ -1,3 +1,7 @@
 # stages/detector: decode, NMS, association and the patient rule (torch-free), and the HandDetector
-# stage that runs the network (LibTorch for now; ONNX / OpenCV DNN is issue 7).
-gpos_add_component(gpos_detector DEPS gpos_core gpos_nn)
+# stage that runs the network: OpenCV DNN on the exported ONNX model (the real-time path), or
+# LibTorch on the checkpoint (debugging, and the reference the ONNX path is checked against).
+find_package(ONNX REQUIRED)
+find_package(Protobuf REQUIRED)
+gpos_add_component(gpos_detector DEPS gpos_core gpos_nn onnx_proto protobuf::libprotobuf ${OpenCV_LIBS}
+  TEST_DEPS gpos_sim)

@@ -2,9 +2,13 @@
 #include "gpos/stages/detector/hand_detector.h"
 
 #include <cstring>
+#include <functional>
+#include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "gpos/nn/detector_net.h"
+#include "gpos/nn/onnx_export.h"
+#include "gpos/stages/detector/onnx_model.h"
 
 namespace gpos::detector {
 
@@ -42,6 +46,8 @@ Status HandDetectorOptions::Validate() const {
     return InvalidArgumentError("hand detector: nms_iou must be in (0, 1], got " + std::to_string(nms_iou));
   if (max_detections <= 0) return InvalidArgumentError("hand detector: max_detections must be > 0");
   if (threads < 0) return InvalidArgumentError("hand detector: threads must be >= 0");
+  if (backend != "auto" && backend != "opencv" && backend != "torch")
+    return InvalidArgumentError("hand detector: backend must be auto|opencv|torch, got \"" + backend + "\"");
   return OkStatus();
 }
 
@@ -66,39 +72,33 @@ std::vector<Detection> FinishDetections(const std::vector<RawDetection>& raw, do
   return dets;
 }
 
+// Runs the network on images already at the input size; returns N x C x h x w floats.
+using Runner = std::function<StatusOr<std::vector<float>>(const std::vector<cv::Mat>&)>;
+
 struct HandDetector::Impl {
   HandDetectorOptions options;
-  nn::LoadedDetector model;
+  Json meta;
+  std::string sha256;
+  std::string backend;
   DetectorCodecOptions codec_options;
   std::unique_ptr<DetectorCodec> codec;
+  nn::LoadedDetector torch_model;
+  cv::dnn::Net cv_net;
+  Runner run;
 };
 
 HandDetector::HandDetector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 HandDetector::~HandDetector() = default;
 const DetectorCodecOptions& HandDetector::codec() const { return impl_->codec_options; }
-const Json& HandDetector::meta() const { return impl_->model.meta; }
-const std::string& HandDetector::sha256() const { return impl_->model.sha256; }
-
-StatusOr<std::unique_ptr<HandDetector>> HandDetector::Create(const HandDetectorOptions& options) {
-  GPOS_RETURN_IF_ERROR(options.Validate());
-  auto impl = std::make_unique<Impl>();
-  impl->options = options;
-  GPOS_ASSIGN_OR_RETURN(impl->model, nn::LoadDetectorCheckpoint(options.model_path, options.expected_sha256));
-  auto codec = CodecOptionsFromJson(impl->model.meta.value("codec", Json()));
-  if (!codec.ok()) return codec.status().WithContext("detector model " + options.model_path);
-  impl->codec_options = *codec;
-  impl->codec = std::make_unique<DetectorCodec>(impl->codec_options);
-  try {
-    if (options.threads > 0) torch::set_num_threads(options.threads);
-    impl->model.net->eval();
-    if (options.channels_last) nn::ToChannelsLast(*impl->model.net);
-  } catch (...) {
-    return StatusFromCurrentException().WithContext("detector model " + options.model_path);
-  }
-  return std::unique_ptr<HandDetector>(new HandDetector(std::move(impl)));
-}
+const Json& HandDetector::meta() const { return impl_->meta; }
+const std::string& HandDetector::sha256() const { return impl_->sha256; }
+const std::string& HandDetector::backend() const { return impl_->backend; }
 
 namespace {
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
 
 Status CheckImage(const cv::Mat& bgr) {
   if (bgr.empty()) return InvalidArgumentError("hand detector: image is empty");
@@ -111,35 +111,94 @@ Status CheckImage(const cv::Mat& bgr) {
 
 }  // namespace
 
+StatusOr<std::unique_ptr<HandDetector>> HandDetector::Create(const HandDetectorOptions& options) {
+  GPOS_RETURN_IF_ERROR(options.Validate());
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  impl->backend = options.backend == "auto" ? (EndsWith(options.model_path, ".onnx") ? "opencv" : "torch")
+                                            : options.backend;
+  Impl* p = impl.get();
+  if (impl->backend == "opencv") {
+    OnnxExpectation e{nn::kOnnxInputName, 4, 3, nn::kOnnxOutputName, 4, kNumDetectorChannels};
+    GPOS_ASSIGN_OR_RETURN(OnnxModelFile f, ReadOnnxModelFile(options.model_path, e, options.expected_sha256));
+    impl->meta = f.meta;
+    impl->sha256 = f.sha256;
+    try {
+      impl->cv_net = cv::dnn::readNetFromONNX(f.bytes.data(), f.bytes.size());
+      impl->cv_net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+      impl->cv_net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+    } catch (const std::exception& ex) {
+      return InvalidArgumentError("ONNX model " + options.model_path + ": OpenCV DNN cannot load it: " + ex.what());
+    }
+    if (impl->cv_net.empty()) return InvalidArgumentError("ONNX model " + options.model_path + ": OpenCV DNN gave an empty net");
+    if (options.threads > 0) cv::setNumThreads(options.threads);
+    impl->run = [p](const std::vector<cv::Mat>& imgs) -> StatusOr<std::vector<float>> {
+      try {
+        cv::Mat blob = cv::dnn::blobFromImages(imgs, 1.0, cv::Size(), cv::Scalar(), /*swapRB=*/false,
+                                               /*crop=*/false, CV_32F);
+        p->cv_net.setInput(blob, nn::kOnnxInputName);
+        cv::Mat out = p->cv_net.forward(nn::kOnnxOutputName);
+        if (!out.isContinuous()) out = out.clone();
+        return std::vector<float>(out.ptr<float>(), out.ptr<float>() + out.total());
+      } catch (const std::exception& ex) {
+        return InternalError(std::string("hand detector (OpenCV DNN): ") + ex.what());
+      }
+    };
+  } else {
+    GPOS_ASSIGN_OR_RETURN(impl->torch_model,
+                          nn::LoadDetectorCheckpoint(options.model_path, options.expected_sha256));
+    impl->meta = impl->torch_model.meta;
+    impl->sha256 = impl->torch_model.sha256;
+    try {
+      if (options.threads > 0) torch::set_num_threads(options.threads);
+      impl->torch_model.net->eval();
+      if (options.channels_last) nn::ToChannelsLast(*impl->torch_model.net);
+    } catch (...) {
+      return StatusFromCurrentException().WithContext("detector model " + options.model_path);
+    }
+    impl->run = [p](const std::vector<cv::Mat>& imgs) -> StatusOr<std::vector<float>> {
+      try {
+        torch::NoGradGuard no_grad;
+        const int H = imgs[0].rows, W = imgs[0].cols;
+        torch::Tensor batch = torch::empty({static_cast<int64_t>(imgs.size()), H, W, 3}, torch::kUInt8);
+        for (size_t b = 0; b < imgs.size(); ++b)
+          std::memcpy(batch[b].data_ptr<uint8_t>(), imgs[b].data, static_cast<size_t>(W) * H * 3);
+        torch::Tensor x = batch.permute({0, 3, 1, 2}).to(torch::kFloat);
+        x = x.contiguous(p->options.channels_last ? torch::MemoryFormat::ChannelsLast : torch::MemoryFormat::Contiguous);
+        torch::Tensor out = p->torch_model.net->forward(x).contiguous();
+        return std::vector<float>(out.data_ptr<float>(), out.data_ptr<float>() + out.numel());
+      } catch (...) {
+        return StatusFromCurrentException().WithContext("hand detector (LibTorch)");
+      }
+    };
+  }
+  auto codec = CodecOptionsFromJson(impl->meta.value("codec", Json()));
+  if (!codec.ok()) return codec.status().WithContext("detector model " + options.model_path);
+  impl->codec_options = *codec;
+  impl->codec = std::make_unique<DetectorCodec>(impl->codec_options);
+  return std::unique_ptr<HandDetector>(new HandDetector(std::move(impl)));
+}
+
 StatusOr<std::vector<std::vector<Detection>>> HandDetector::ProcessBatch(const std::vector<cv::Mat>& images) {
   const DetectorCodecOptions& c = impl_->codec_options;
   const int W = c.input_width_px, H = c.input_height_px;
   std::vector<std::vector<Detection>> all;
   if (images.empty()) return all;
   for (const cv::Mat& m : images) GPOS_RETURN_IF_ERROR(CheckImage(m));
-  try {
-    torch::NoGradGuard no_grad;
-    torch::Tensor batch = torch::empty({static_cast<int64_t>(images.size()), H, W, 3}, torch::kUInt8);
-    for (size_t b = 0; b < images.size(); ++b) {
-      cv::Mat resized;
-      if (images[b].cols == W && images[b].rows == H)
-        resized = images[b].isContinuous() ? images[b] : images[b].clone();
-      else
-        cv::resize(images[b], resized, cv::Size(W, H), 0, 0, cv::INTER_AREA);
-      std::memcpy(batch[b].data_ptr<uint8_t>(), resized.data, static_cast<size_t>(W) * H * 3);
-    }
-    torch::Tensor x = batch.permute({0, 3, 1, 2}).to(torch::kFloat);
-    if (impl_->options.channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
-    else x = x.contiguous();
-    torch::Tensor out = impl_->model.net->forward(x).contiguous();
-    const int64_t per = out.numel() / out.size(0);
-    for (size_t b = 0; b < images.size(); ++b) {
-      const float* raw = out.data_ptr<float>() + per * static_cast<int64_t>(b);
-      all.push_back(DecodeRaw(raw, images[b].cols, images[b].rows));
-    }
-  } catch (...) {
-    return StatusFromCurrentException().WithContext("hand detector");
+  std::vector<cv::Mat> resized(images.size());
+  for (size_t b = 0; b < images.size(); ++b) {
+    if (images[b].cols == W && images[b].rows == H)
+      resized[b] = images[b].isContinuous() ? images[b] : images[b].clone();
+    else
+      cv::resize(images[b], resized[b], cv::Size(W, H), 0, 0, cv::INTER_AREA);
   }
+  GPOS_ASSIGN_OR_RETURN(std::vector<float> out, impl_->run(resized));
+  const size_t per = out.size() / images.size();
+  if (per != static_cast<size_t>(kNumDetectorChannels) * c.grid_width() * c.grid_height())
+    return InternalError("hand detector: the network gave " + std::to_string(per) + " values per image, expected " +
+                         std::to_string(kNumDetectorChannels * c.grid_width() * c.grid_height()));
+  for (size_t b = 0; b < images.size(); ++b)
+    all.push_back(DecodeRaw(out.data() + per * b, images[b].cols, images[b].rows));
   return all;
 }
 
@@ -151,20 +210,9 @@ StatusOr<std::vector<Detection>> HandDetector::Process(const cv::Mat& bgr) {
 StatusOr<std::vector<float>> HandDetector::RawOutput(const cv::Mat& bgr) {
   GPOS_RETURN_IF_ERROR(CheckImage(bgr));
   const DetectorCodecOptions& c = impl_->codec_options;
-  try {
-    torch::NoGradGuard no_grad;
-    cv::Mat resized;
-    cv::resize(bgr, resized, cv::Size(c.input_width_px, c.input_height_px), 0, 0, cv::INTER_AREA);
-    torch::Tensor x = torch::from_blob(resized.data, {1, resized.rows, resized.cols, 3}, torch::kUInt8)
-                          .permute({0, 3, 1, 2})
-                          .to(torch::kFloat)
-                          .contiguous(impl_->options.channels_last ? torch::MemoryFormat::ChannelsLast
-                                                                   : torch::MemoryFormat::Contiguous);
-    torch::Tensor out = impl_->model.net->forward(x).contiguous();
-    return std::vector<float>(out.data_ptr<float>(), out.data_ptr<float>() + out.numel());
-  } catch (...) {
-    return StatusFromCurrentException().WithContext("hand detector");
-  }
+  cv::Mat resized;
+  cv::resize(bgr, resized, cv::Size(c.input_width_px, c.input_height_px), 0, 0, cv::INTER_AREA);
+  return impl_->run({resized});
 }
 
 std::vector<Detection> HandDetector::DecodeRaw(const float* raw, int image_width, int image_height) const {

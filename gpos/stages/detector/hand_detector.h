@@ -8,9 +8,12 @@
 //   std::vector<Detection> (postprocess.h), best first, after per-class NMS, association and the
 //   patient rule. All coordinates are in pixels of the input image (x right, y down). An empty
 //   vector means nothing was found — a value, not an error.
+// Backends: a model path ending in .onnx runs on OpenCV DNN (the real-time path, PERF-NOTES.md);
+// a .pt checkpoint runs on LibTorch (debugging, and the reference the ONNX path is tested
+// against). Both give the same detections (hand_detector_test.cc).
 // Failure modes:
 //   Create: missing model file (kNotFound), sha256 mismatch (kDataLoss), not a gpos detector
-//   checkpoint or bad options (kInvalidArgument). Process: empty image or a type other than
+//   checkpoint or ONNX model, wrong inputs/outputs, or bad options (kInvalidArgument). Process: empty image or a type other than
 //   CV_8UC3 (kInvalidArgument, naming the type); a LibTorch error (kInternal).
 //
 //   HandDetectorOptions o;
@@ -37,8 +40,9 @@ struct HandDetectorOptions {
   float score_threshold = 0.3f;  // peak score to report a detection, [0, 1]
   double nms_iou = 0.5;          // per-class NMS IoU threshold
   int max_detections = 100;
-  int threads = 1;               // LibTorch intra-op threads; 0 = leave as is
-  bool channels_last = true;     // faster for plain convs on this CPU (PERF-NOTES.md)
+  std::string backend = "auto";  // auto (by extension: .onnx -> opencv, else torch) | opencv | torch
+  int threads = 1;               // intra-op threads of the backend; 0 = leave as is
+  bool channels_last = true;     // torch backend: faster for plain convs on this CPU (PERF-NOTES.md)
   Status Validate() const;
 };
 
@@ -56,6 +60,8 @@ class HandDetector {
   const DetectorCodecOptions& codec() const;
   const Json& meta() const;
   const std::string& sha256() const;
+  // "opencv" or "torch".
+  const std::string& backend() const;
 
  private:
   struct Impl;
