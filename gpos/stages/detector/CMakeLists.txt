@@ -5,3 +5,4 @@ find_package(ONNX REQUIRED)
 find_package(Protobuf REQUIRED)
 gpos_add_component(gpos_detector DEPS gpos_core gpos_nn onnx_proto protobuf::libprotobuf ${OpenCV_LIBS}
   TEST_DEPS gpos_sim)
+gpos_add_benchmark(gpos_bench_detector SRCS detector_bench.cc DEPS gpos_detector benchmark::benchmark_main)
