@@ -6,7 +6,6 @@ add_subdirectory(sim)
 add_subdirectory(eval)
 add_subdirectory(data)
 # The detector (issue 3): LibTorch network, runtime stage, training and metrics.
-find_package(Torch REQUIRED)  # imported targets are folder-scoped: found here for nn, stages, train
 add_subdirectory(nn)
 add_subdirectory(stages/detector)
 add_subdirectory(train)

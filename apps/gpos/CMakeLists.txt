@@ -5,5 +5,4 @@ target_compile_definitions(gpos PRIVATE GPOS_VERSION="${PROJECT_VERSION}" GPOS_G
                            GPOS_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 gpos_apply_common(gpos)
 # Detector commands: gpos train detector, gpos eval detector.
-find_package(Torch REQUIRED)  # its imported targets are folder-scoped
 target_link_libraries(gpos PRIVATE gpos_train gpos_detector)

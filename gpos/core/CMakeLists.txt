@@ -1,4 +1,3 @@
-find_package(OpenSSL REQUIRED)
 gpos_add_library(gpos_core
   SRCS status.cc geometry.cc hand.cc frame.cc log.cc json.cc progress.cc checksum.cc
   DEPS OpenSSL::Crypto Eigen3::Eigen ${OpenCV_LIBS} nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)

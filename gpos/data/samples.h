@@ -65,7 +65,14 @@ struct DetObject {
   std::string gesture;                // dataset label, "" when unknown (COCO-WholeBody)
   std::optional<bool> is_ok;          // the OK sign; nullopt when the dataset does not say
   std::string side;                   // "left" | "right" (the person's own side), "" unknown
+  // Share of the hand's area that is visible (not occluded), in [0, 1]; 1 when the dataset does
+  // not say. Hands below kMinVisibleFraction are ignore regions for training and evaluation.
+  double visible_fraction = 1.0;
 };
+
+// A hand seen less than this is not a detection target (COCO-style ignore region): nothing can
+// find a hand hidden under a blanket or behind a body, and no gesture can be read from it.
+inline constexpr double kMinVisibleFraction = 0.25;
 
 struct DetectionSample {
   std::string image_path;  // as given: image root / file name

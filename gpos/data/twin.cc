@@ -247,6 +247,11 @@ StatusOr<std::vector<TwinDetectImage>> ReadTwinDetect(const std::string& dir) {
       GPOS_ASSIGN_OR_RETURN(o.gesture, internal::StringField(ann, "gesture", where));
       GPOS_ASSIGN_OR_RETURN(bool ok, internal::BoolField(ann, "is_ok", where));
       o.is_ok = ok;
+      if (ann.contains("visible_fraction")) {
+        GPOS_ASSIGN_OR_RETURN(o.visible_fraction, internal::NumberField(ann, "visible_fraction", where));
+        if (!(o.visible_fraction >= 0 && o.visible_fraction <= 1))
+          return InvalidArgumentError(where + ": \"visible_fraction\" must be in [0, 1]");
+      }
       HandKeypoints2d kp{};
       GPOS_RETURN_IF_ERROR(Keypoints2d(ann, "keypoints", where, kp, o.keypoint_weight));
       o.keypoints = kp;

@@ -1,4 +1,2 @@
 # nn: LibTorch modules (the hand/body/bed detector), their checkpoints and their ONNX export.
-find_package(ONNX REQUIRED)
-find_package(Protobuf REQUIRED)
 gpos_add_component(gpos_nn DEPS gpos_core ${TORCH_LIBRARIES} onnx onnx_proto protobuf::libprotobuf)

@@ -18,6 +18,7 @@ TrainSample PrepareTrainSampleFromImage(const cv::Mat& bgr, const data::Detectio
   const double sx = static_cast<double>(width) / bgr.cols, sy = static_cast<double>(height) / bgr.rows;
   for (const data::DetObject& o : s.objects) {
     if (o.category < data::kHand || o.category > data::kBed) continue;
+    if (o.category == data::kHand && o.visible_fraction < data::kMinVisibleFraction) continue;
     detector::CodecObject c;
     c.class_index = o.category - 1;
     c.box = Box2d{o.box.x0 * sx, o.box.y0 * sy, o.box.x1 * sx, o.box.y1 * sy};

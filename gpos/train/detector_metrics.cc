@@ -18,8 +18,8 @@ Json DetectorMetrics::ToJson() const {
               {"patient_filter_acc", patient_filter_acc},
               {"det_rate", det_rate},
               {"counts",
-               {{"images", images}, {"gt_hands", gt_hands}, {"matched_hands", matched_hands},
-                {"detected_hands", detected_hands}}},
+               {{"images", images}, {"gt_hands", gt_hands}, {"ignored_hands", ignored_hands},
+                {"matched_hands", matched_hands}, {"detected_hands", detected_hands}}},
               {"extra", {{"body_map50", body_map50}, {"bed_map50", bed_map50}}}};
 }
 
@@ -42,10 +42,13 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
     coco.image_ids.push_back(id);
     const auto& objs = gt[i].objects;
     std::vector<int> gt_hands;
+    std::vector<int> ignored_hands;
     for (int k = 0; k < static_cast<int>(objs.size()); ++k) {
-      gts.push_back({id, objs[k].category, objs[k].box, objs[k].box.area(), false});
-      if (objs[k].category == data::kHand) gt_hands.push_back(k);
+      const bool ignore = objs[k].category == data::kHand && objs[k].visible_fraction < data::kMinVisibleFraction;
+      gts.push_back({id, objs[k].category, objs[k].box, objs[k].box.area(), ignore});
+      if (objs[k].category == data::kHand) (ignore ? ignored_hands : gt_hands).push_back(k);
     }
+    m.ignored_hands += static_cast<int>(ignored_hands.size());
     for (const detector::Detection& d : dets[i]) dbs.push_back({id, d.category, d.box, d.score});
     m.gt_hands += static_cast<int>(gt_hands.size());
 
@@ -73,7 +76,15 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
           best = g;
         }
       }
-      if (best < 0) continue;
+      if (best < 0) {
+        // A detection of a hidden (ignored) hand is neither a match nor counted against the model.
+        for (int g : ignored_hands)
+          if (IoU(d.box, objs[g].box) >= options.match_iou) {
+            --m.detected_hands;
+            break;
+          }
+        continue;
+      }
       taken[best] = 1;
       ++m.matched_hands;
       const data::DetObject& g = objs[best];

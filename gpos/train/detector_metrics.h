@@ -10,6 +10,8 @@
 //                              overlaps the owner's GT box best among the GT bodies, with IoU >= 0.5
 //   patient_filter_acc         matched hands whose is_patient equals the GT's
 //   det_rate                   images with >= 1 GT hand where >= 1 hand is detected (score >= thr)
+// GT hands seen less than data::kMinVisibleFraction are ignore regions: iscrowd in the COCO AP
+// (detections on them are neither true nor false positives), not counted in det_rate or matching.
 // A metric with nothing to average is -1 (e.g. no matched hands).
 #pragma once
 
@@ -32,6 +34,7 @@ struct DetectorMetrics {
   double angle_mae_deg = -1, angle_p95_deg = -1;
   double assoc_acc = -1, patient_filter_acc = -1, det_rate = -1;
   int images = 0, gt_hands = 0, matched_hands = 0, detected_hands = 0;
+  int ignored_hands = 0;  // GT hands below data::kMinVisibleFraction (COCO crowd-style ignore)
   double body_map50 = -1, bed_map50 = -1;
   // The seven keys of the issue, plus "counts" and body/bed AP under "extra".
   Json ToJson() const;
