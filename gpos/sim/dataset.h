@@ -12,6 +12,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "gpos/sim/twin.h"
 
@@ -47,6 +48,10 @@ struct DatasetStats {
 };
 
 StatusOr<DatasetStats> WriteDataset(const DatasetOptions& options);
+
+// The PNG encoder settings of the writers (zlib strategy per kind of image, measured fastest).
+enum class PngKind { kColor, kDepth, kMask };
+std::vector<int> DatasetPngParams(PngKind kind);
 
 // The frame index -> scene intent policy of each task (exposed for tests and benchmarks).
 SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction);

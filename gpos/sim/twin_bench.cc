@@ -19,7 +19,6 @@ void BM_TwinBenchmarkFrame(benchmark::State& state) {
   const int w = static_cast<int>(state.range(1)), h = static_cast<int>(state.range(2));
   int i = 0;
   std::vector<uchar> buf;
-  const std::vector<int> fast = {cv::IMWRITE_PNG_COMPRESSION, 1};
   for (auto _ : state) {
     Rng rng = Rng(7).Fork(static_cast<uint64_t>(i));
     DomainOptions d;
@@ -29,9 +28,9 @@ void BM_TwinBenchmarkFrame(benchmark::State& state) {
     Rng sensor = rng.Fork(1);
     SimFrame f = RenderSimFrame(s, i, Timestamp{}, sensor, 1);
     if (encode) {
-      cv::imencode(".png", f.frame.color, buf, fast);
-      cv::imencode(".png", f.frame.depth, buf, fast);
-      cv::imencode(".png", f.instance, buf, fast);
+      cv::imencode(".png", f.frame.color, buf, DatasetPngParams(PngKind::kColor));
+      cv::imencode(".png", f.frame.depth, buf, DatasetPngParams(PngKind::kDepth));
+      cv::imencode(".png", f.instance, buf, DatasetPngParams(PngKind::kMask));
     }
     benchmark::DoNotOptimize(f.truth.hands.size());
     ++i;
