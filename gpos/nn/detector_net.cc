@@ -16,15 +16,26 @@ constexpr int kCheckpointVersion = 1;
 constexpr const char* kCheckpointFormat = "gpos-detector";
 }  // namespace
 
-Json DetectorNetOptions::ToJson() const { return Json{{"arch", "gpos-centernet-s4-v2"}, {"width", width}}; }
+Json DetectorNetOptions::ToJson() const {
+  return Json{{"arch", "gpos-centernet-v2"}, {"width", width}, {"stride", stride}};
+}
 
 StatusOr<DetectorNetOptions> DetectorNetOptions::FromJson(const Json& j) {
   DetectorNetOptions o;
   if (!j.is_object() || !j.contains("width") || !j["width"].is_number_integer())
     return InvalidArgumentError("detector meta: net.width missing or not an integer");
-  if (j.value("arch", std::string()) != "gpos-centernet-s4-v2")
-    return InvalidArgumentError("detector meta: net.arch must be gpos-centernet-s4-v2, got " +
-                                j.value("arch", std::string("<missing>")));
+  const std::string arch = j.value("arch", std::string("<missing>"));
+  if (arch == "gpos-centernet-s4-v2") {  // the first v2 checkpoints: stride 4, no field
+    o.stride = 4;
+  } else if (arch == "gpos-centernet-v2") {
+    if (!j.contains("stride") || !j["stride"].is_number_integer())
+      return InvalidArgumentError("detector meta: net.stride missing or not an integer");
+    o.stride = j["stride"].get<int>();
+  } else {
+    return InvalidArgumentError("detector meta: net.arch must be gpos-centernet-v2, got " + arch);
+  }
+  if (o.stride != 4 && o.stride != 8)
+    return InvalidArgumentError("detector meta: net.stride must be 4 or 8, got " + std::to_string(o.stride));
   o.width = j["width"].get<int>();
   if (o.width < 4 || o.width > 256 || o.width % 2 != 0)
     return InvalidArgumentError("detector meta: net.width must be even in [4, 256], got " +
@@ -45,7 +56,9 @@ torch::Tensor ConvBnReluImpl::forward(torch::Tensor x) { return torch::relu(bn_-
 
 DetectorNetImpl::DetectorNetImpl(const DetectorNetOptions& o) : options_(o) {
   const int w = o.width, w3 = o.width * 3 / 2, w4 = o.width * 2;
-  c1_ = register_module("c1", ConvBnRelu(3, 16, 2));
+  // Stride 8: a narrow full-resolution stem (8 channels) keeps the cost of the stride-4 model.
+  if (o.stride == 8) c0_ = register_module("c0", ConvBnRelu(3, 8, 2));
+  c1_ = register_module("c1", ConvBnRelu(o.stride == 8 ? 8 : 3, 16, 2));
   c2a_ = register_module("c2a", ConvBnRelu(16, w, 2));
   c2b_ = register_module("c2b", ConvBnRelu(w, w));
   c3a_ = register_module("c3a", ConvBnRelu(w, w3, 2));
@@ -76,6 +89,7 @@ torch::Tensor DetectorNetImpl::forward(torch::Tensor x) {
         t, torch::nn::functional::InterpolateFuncOptions().scale_factor(std::vector<double>{2.0, 2.0}).mode(
                torch::kNearest));
   };
+  if (c0_) x = c0_->forward(x);
   torch::Tensor f1 = c1_->forward(x);
   torch::Tensor f2 = c2b_->forward(c2a_->forward(f1));
   torch::Tensor f3 = c3b_->forward(c3a_->forward(f2));
@@ -166,6 +180,9 @@ StatusOr<LoadedDetector> LoadDetectorCheckpoint(const std::string& path,
 StatusOr<Json> LoadDetectorTrainingState(const std::string& path, DetectorNet& net,
                                          torch::optim::Optimizer& optimizer) {
   GPOS_ASSIGN_OR_RETURN(LoadedDetector loaded, LoadDetectorCheckpoint(path));
+  if (loaded.net_options.stride != net->options().stride)
+    return InvalidArgumentError("checkpoint " + path + ": net stride " + std::to_string(loaded.net_options.stride) +
+                                ", training uses " + std::to_string(net->options().stride));
   if (loaded.net_options.width != net->options().width)
     return InvalidArgumentError("checkpoint " + path + ": net width " +
                                 std::to_string(loaded.net_options.width) + ", training uses " +

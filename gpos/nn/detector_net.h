@@ -7,6 +7,7 @@
 // N x 19 x H/4 x W/4 in the layout of gpos/stages/detector/detector_codec.h.
 //
 //   input 3      stride 1
+//  (c0   8       /2  conv3x3 s2, stride-8 models only: every stride below doubles)
 //   c1   16      /2  conv3x3 s2
 //   c2   w       /4  conv3x3 s2, conv3x3            ─ lat2 1x1 ─┐
 //   c3   1.5w    /8  conv3x3 s2, conv3x3            ─ lat3 1x1 ─┤ top-down, nearest x2, add
@@ -32,7 +33,9 @@
 namespace gpos::nn {
 
 struct DetectorNetOptions {
-  int width = 32;  // channels at stride 4; 1.5x at /8, 2x at /16
+  int width = 32;   // channels at the output stride; 1.5x at 2x that, 2x at 4x that
+  int stride = 4;   // output stride: 4, or 8 (an extra stride-2 stem conv first: full-resolution
+                    // input at the cost of a stride-4 model at half resolution)
   Json ToJson() const;
   static StatusOr<DetectorNetOptions> FromJson(const Json& j);
 };
@@ -57,7 +60,7 @@ class DetectorNetImpl : public torch::nn::Module {
 
  private:
   DetectorNetOptions options_;
-  ConvBnRelu c1_{nullptr}, c2a_{nullptr}, c2b_{nullptr}, c3a_{nullptr}, c3b_{nullptr},
+  ConvBnRelu c0_{nullptr}, c1_{nullptr}, c2a_{nullptr}, c2b_{nullptr}, c3a_{nullptr}, c3b_{nullptr},
       c4a_{nullptr}, c4b_{nullptr}, c4c_{nullptr}, c4d_{nullptr}, p2_{nullptr}, heat_conv_{nullptr},
       reg_conv_{nullptr};
   torch::nn::Conv2d lat2_{nullptr}, lat3_{nullptr}, lat4_{nullptr}, heat_out_{nullptr},

@@ -106,7 +106,7 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
     m.set_producer_name("gpos");
     m.set_producer_version("1");
     m.set_doc_string("gpos hand/body/bed detector (docs/detector.md); input N x 3 x H x W float BGR 0..255; "
-                     "output N x 19 x H/4 x W/4, layout of gpos/stages/detector/detector_codec.h");
+                     "output N x 19 x H/stride x W/stride, layout of gpos/stages/detector/detector_codec.h");
     m.add_opset_import()->set_version(kOnnxOpset);
     auto* meta = m.add_metadata_props();
     meta->set_key("gpos_meta");
@@ -169,7 +169,11 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
 
     gw.Node("Sub", {kOnnxInputName, gw.Scalar("norm_mean", 110.0f)}, "centred", "norm/sub");
     gw.Node("Mul", {"centred", gw.Scalar("norm_scale", static_cast<float>(1.0 / 64.0))}, "normalised", "norm/mul");
-    GPOS_ASSIGN_OR_RETURN(std::string f1, cbr("c1", "normalised", 2, 1));
+    std::string stem = "normalised";
+    if (model.net_options.stride == 8) {
+      GPOS_ASSIGN_OR_RETURN(stem, cbr("c0", "normalised", 2, 1));
+    }
+    GPOS_ASSIGN_OR_RETURN(std::string f1, cbr("c1", stem, 2, 1));
     GPOS_ASSIGN_OR_RETURN(std::string f2a, cbr("c2a", f1, 2, 1));
     GPOS_ASSIGN_OR_RETURN(std::string f2, cbr("c2b", f2a, 1, 1));
     GPOS_ASSIGN_OR_RETURN(std::string f3a, cbr("c3a", f2, 2, 1));
@@ -189,7 +193,8 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
     GPOS_ASSIGN_OR_RETURN(std::string reg, conv1("reg_out", rc));
     onnx::NodeProto* cat = gw.Node("Concat", {heat, reg}, kOnnxOutputName, "concat");
     GraphWriter::Int(cat, "axis", 1);
-    SetTensorType(g->add_output(), kOnnxOutputName, {1, 19, H / 4, W / 4}, "batch");
+    const int64_t st = model.net_options.stride;
+    SetTensorType(g->add_output(), kOnnxOutputName, {1, 19, H / st, W / st}, "batch");
 
     onnx::checker::check_model(m);
     std::string bytes;

@@ -20,7 +20,8 @@ Json DetectorMetrics::ToJson() const {
               {"counts",
                {{"images", images}, {"gt_hands", gt_hands}, {"ignored_hands", ignored_hands},
                 {"matched_hands", matched_hands}, {"detected_hands", detected_hands}}},
-              {"extra", {{"body_map50", body_map50}, {"bed_map50", bed_map50}}}};
+              {"extra", {{"body_map50", body_map50}, {"bed_map50", bed_map50},
+                         {"matched_iou_median", matched_iou_median}, {"size_bias", size_bias}}}};
 }
 
 StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSample>& gt,
@@ -35,7 +36,7 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
   std::vector<eval::GtBox> gts;
   std::vector<eval::DetBox> dbs;
   eval::CocoEvalOptions coco;
-  std::vector<double> angle_err;
+  std::vector<double> angle_err, match_iou, size_err;
   int assoc_n = 0, assoc_ok = 0, patient_ok = 0, img_with_hand = 0, img_found = 0;
   for (size_t i = 0; i < gt.size(); ++i) {
     const int64_t id = static_cast<int64_t>(i) + 1;
@@ -87,6 +88,12 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
       }
       taken[best] = 1;
       ++m.matched_hands;
+      match_iou.push_back(best_iou);
+      {
+        const Box2d& gb = objs[best].box;
+        const double gs = std::max(1.0, std::max(gb.width(), gb.height()));
+        size_err.push_back((d.box.width() + d.box.height() - gb.width() - gb.height()) / (2 * gs));
+      }
       const data::DetObject& g = objs[best];
       if (g.angle_deg) angle_err.push_back(AngleDiffDeg(d.angle_deg, *g.angle_deg));
       if (d.is_patient == g.is_patient) ++patient_ok;
@@ -125,6 +132,10 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
   if (!angle_err.empty()) {
     GPOS_ASSIGN_OR_RETURN(m.angle_mae_deg, eval::Mean(angle_err));
     GPOS_ASSIGN_OR_RETURN(m.angle_p95_deg, eval::Percentile(angle_err, 95.0));
+  }
+  if (!match_iou.empty()) {
+    GPOS_ASSIGN_OR_RETURN(m.matched_iou_median, eval::Percentile(match_iou, 50.0));
+    GPOS_ASSIGN_OR_RETURN(m.size_bias, eval::Mean(size_err));
   }
   if (assoc_n > 0) m.assoc_acc = static_cast<double>(assoc_ok) / assoc_n;
   if (m.matched_hands > 0) m.patient_filter_acc = static_cast<double>(patient_ok) / m.matched_hands;

@@ -36,6 +36,9 @@ struct DetectorMetrics {
   int images = 0, gt_hands = 0, matched_hands = 0, detected_hands = 0;
   int ignored_hands = 0;  // GT hands below data::kMinVisibleFraction (COCO crowd-style ignore)
   double body_map50 = -1, bed_map50 = -1;
+  // Diagnostics of the matched hands: median IoU with the truth, and the mean of
+  // (detected - true) (w + h) / (2 max(true w, h)) (> 0: boxes too large).
+  double matched_iou_median = -1, size_bias = 0;
   // The seven keys of the issue, plus "counts" and body/bed AP under "extra".
   Json ToJson() const;
 };

@@ -183,9 +183,16 @@ Status TrainDetectorOptions::Validate() const {
   if (threads <= 0) return InvalidArgumentError("train detector: --threads must be > 0");
   if (net_width < 4 || net_width % 2 != 0)
     return InvalidArgumentError("train detector: --width must be even and >= 4");
+  if (net_stride != 4 && net_stride != 8)
+    return InvalidArgumentError("train detector: --stride must be 4 or 8, got " + std::to_string(net_stride));
+  if (input_width_px % (4 * net_stride) != 0 || input_height_px % (4 * net_stride) != 0)
+    return InvalidArgumentError("train detector: --input " + std::to_string(input_width_px) + "x" +
+                                std::to_string(input_height_px) + " must be multiples of " +
+                                std::to_string(4 * net_stride) + " for --stride " + std::to_string(net_stride));
   detector::DetectorCodecOptions c;
   c.input_width_px = input_width_px;
   c.input_height_px = input_height_px;
+  c.stride = net_stride;
   return c.Validate().WithContext("train detector: --input");
 }
 
@@ -200,6 +207,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     detector::DetectorCodecOptions copt;
     copt.input_width_px = o.input_width_px;
     copt.input_height_px = o.input_height_px;
+    copt.stride = o.net_stride;
     detector::DetectorCodec codec(copt);
 
     GPOS_ASSIGN_OR_RETURN(LoadedSet train,
@@ -213,6 +221,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
 
     nn::DetectorNetOptions nopt;
     nopt.width = o.net_width;
+    nopt.stride = o.net_stride;
     nn::DetectorNet net(nopt);
     nn::ToChannelsLast(*net);
     net->train();
@@ -261,7 +270,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
                       {"train_images", n},
                       {"val_data", o.val_dir},
                       {"hyper", {{"epochs", o.epochs}, {"batch", o.batch}, {"lr", o.lr},
-                                 {"weight_decay", o.weight_decay}, {"augment", o.augment},
+                                 {"weight_decay", o.weight_decay}, {"augment", o.augment}, {"width", o.net_width}, {"stride", o.net_stride},
                                  {"threads", o.threads}}},
                       {"preprocess", {{"color", "BGR"}, {"range", "0..255, normalised inside the net"},
                                       {"resize", "INTER_AREA to the input size"}}}};

@@ -44,6 +44,7 @@ struct TrainDetectorOptions {
   int threads = 2;
   int input_width_px = 320, input_height_px = 240;
   int net_width = 32;
+  int net_stride = 4;          // 4, or 8 (full-resolution input through a stride-2 stem)
   int val_every_epochs = 1;
   int max_val_images = 300;
   int log_every_steps = 10;

@@ -63,8 +63,11 @@ TEST(ShippedModelsTest, ManifestListsTheDetector) {
 }
 
 TEST(ShippedModelsTest, FilesMatchTheirChecksumsAndSizeLimit) {
-  for (const auto& e : Manifest()["models"]) {
+  const Json manifest = Manifest();  // (a temporary's ["models"] would dangle in the loop)
+  int files = 0;
+  for (const auto& e : manifest["models"]) {
     for (const auto& [kind, f] : e["files"].items()) {
+      ++files;
       const fs::path p = ModelsDir() / f["path"].get<std::string>();
       SCOPED_TRACE(p.string());
       ASSERT_TRUE(fs::exists(p));
@@ -74,6 +77,7 @@ TEST(ShippedModelsTest, FilesMatchTheirChecksumsAndSizeLimit) {
     }
     EXPECT_TRUE(fs::exists(ModelsDir() / e["card"].get<std::string>()));
   }
+  EXPECT_GE(files, 2);
 }
 
 TEST(ShippedModelsTest, DetectorGivesTheRecordedOutputsOnBothBackends) {
@@ -81,8 +85,11 @@ TEST(ShippedModelsTest, DetectorGivesTheRecordedOutputsOnBothBackends) {
   const cv::Mat frame = FixedFrame(tmp.str());
   ASSERT_FALSE(frame.empty());
   const bool update = std::getenv("GPOS_UPDATE_MODEL_GOLDENS") != nullptr;
-  for (const auto& e : Manifest()["models"]) {
+  const Json manifest = Manifest();
+  int checked = 0;
+  for (const auto& e : manifest["models"]) {
     if (e.value("task", "") != "detector") continue;
+    ++checked;
     const fs::path golden_path = ModelsDir() / e["golden"].get<std::string>();
     Json golden;
     for (const char* kind : {"onnx", "pt"}) {
@@ -123,6 +130,7 @@ TEST(ShippedModelsTest, DetectorGivesTheRecordedOutputsOnBothBackends) {
       }
     }
   }
+  EXPECT_EQ(checked, 1);
 }
 
 }  // namespace

@@ -2,7 +2,7 @@
 // association, on OpenCV DNN (ONNX, the real-time path) and LibTorch (the checkpoint), 1 and 2
 // threads, and at three network input sizes to show how the cost grows with resolution.
 // Weights are random (the cost does not depend on them); the architecture is the shipped one
-// (width 32). Counters: p50_ms and p99_ms over the timed iterations.
+// (width 32, stride 4) below 640 px input; at 640x480 the stride-8 variant (width 24, stem). Counters: p50_ms and p99_ms over the timed iterations.
 //
 //   build/bin/gpos_bench_detector --benchmark_min_time=3
 #include <benchmark/benchmark.h>
@@ -26,10 +26,11 @@ std::string ModelFile(int input_w, bool onnx) {
   const auto dir = std::filesystem::temp_directory_path() / ("gpos_bench_detector_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   torch::manual_seed(1);
-  nn::DetectorNet net(nn::DetectorNetOptions{32});
+  nn::DetectorNet net(nn::DetectorNetOptions{input_w >= 640 ? 24 : 32, input_w >= 640 ? 8 : 4});
   DetectorCodecOptions c;
   c.input_width_px = input_w;
   c.input_height_px = input_w * 3 / 4;
+  c.stride = input_w >= 640 ? 8 : 4;
   const std::string pt = (dir / ("det" + std::to_string(input_w) + ".pt")).string();
   if (!nn::SaveDetectorCheckpoint(pt, net, Json{{"codec", CodecOptionsToJson(c)}}).ok()) std::abort();
   const std::string ox = (dir / ("det" + std::to_string(input_w) + ".onnx")).string();
@@ -75,8 +76,10 @@ BENCHMARK(BM_DetectorFrame)
     ->Args({0, 2, 320})
     ->Args({1, 1, 320})
     ->Args({1, 2, 320})
-    ->Args({0, 1, 480})
+    ->Args({0, 1, 448})
     ->Args({0, 1, 640})
+    ->Args({0, 2, 640})
+    ->Args({1, 1, 640})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
