@@ -26,5 +26,6 @@ void AddDemoCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
 void AddExportCommand(CLI::App& app);
+void AddBenchCommand(CLI::App& app);
 
 }  // namespace gpos::cli

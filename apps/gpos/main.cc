@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
   gpos::cli::AddTrainCommand(app);
   gpos::cli::AddEvalCommand(app);
   gpos::cli::AddExportCommand(app);
+  gpos::cli::AddBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

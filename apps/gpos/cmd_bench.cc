@@ -1,0 +1,95 @@
+// apps/gpos/cmd_bench.cc: `gpos bench models` — latency of every shipped model on each backend
+// (OpenCV DNN on the ONNX file, LibTorch on the checkpoint), 1 and 2 threads, median and p99.
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+#include <opencv2/core.hpp>
+
+#include "apps/gpos/commands.h"
+#include "gpos/core/json.h"
+#include "gpos/stages/detector/hand_detector.h"
+
+namespace gpos::cli {
+
+namespace {
+
+struct BenchArgs {
+  std::string models = "models";
+  std::string json;
+  int iterations = 50;
+  int warmup = 5;
+};
+
+Json Percentiles(std::vector<double> ms) {
+  std::sort(ms.begin(), ms.end());
+  auto at = [&](double q) { return ms[std::min(ms.size() - 1, static_cast<size_t>(q * (ms.size() - 1) + 0.5))]; };
+  return Json{{"median_ms", at(0.5)}, {"p99_ms", at(0.99)}, {"min_ms", ms.front()}, {"runs", ms.size()}};
+}
+
+Status RunBenchModels(const BenchArgs& a) {
+  namespace fs = std::filesystem;
+  GPOS_ASSIGN_OR_RETURN(Json manifest, ReadJsonFile((fs::path(a.models) / "manifest.json").string()));
+  if (a.iterations < 1) return InvalidArgumentError("--iterations must be >= 1");
+  Json out = {{"models", Json::array()}, {"hardware_threads", std::thread::hardware_concurrency()}};
+  for (const Json& e : manifest.value("models", Json::array())) {
+    if (e.value("task", "") != "detector") continue;  // the per-hand networks come with their issues
+    Json model = {{"name", e["name"]}, {"task", e["task"]}, {"runs", Json::array()}};
+    for (const char* kind : {"onnx", "pt"}) {
+      if (!e["files"].contains(kind)) continue;
+      for (int threads : {1, 2}) {
+        detector::HandDetectorOptions o;
+        o.model_path = (fs::path(a.models) / e["files"][kind]["path"].get<std::string>()).string();
+        o.expected_sha256 = e["files"][kind]["sha256"].get<std::string>();
+        o.threads = threads;
+        GPOS_ASSIGN_OR_RETURN(auto det, detector::HandDetector::Create(o));
+        cv::Mat frame(480, 640, CV_8UC3);
+        cv::RNG rng(1);
+        rng.fill(frame, cv::RNG::UNIFORM, 0, 256);
+        std::vector<double> ms;
+        for (int i = 0; i < a.warmup + a.iterations; ++i) {
+          const auto t0 = std::chrono::steady_clock::now();
+          GPOS_RETURN_IF_ERROR(det->Process(frame).status());
+          const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+          if (i >= a.warmup) ms.push_back(t);
+        }
+        Json r = Percentiles(ms);
+        r["backend"] = det->backend();
+        r["threads"] = threads;
+        r["batch"] = 1;
+        r["input"] = "640x480 frame -> " + std::to_string(det->codec().input_width_px) + "x" +
+                     std::to_string(det->codec().input_height_px);
+        std::cout << e["name"].get<std::string>() << "  " << det->backend() << "  threads " << threads
+                  << "  median " << r["median_ms"].get<double>() << " ms  p99 " << r["p99_ms"].get<double>() << " ms\n";
+        model["runs"].push_back(r);
+      }
+    }
+    out["models"].push_back(model);
+  }
+  if (!a.json.empty()) GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, out));
+  return OkStatus();
+}
+
+}  // namespace
+
+void AddBenchCommand(CLI::App& app) {
+  auto* bench = app.add_subcommand("bench", "Measure speed");
+  bench->require_subcommand(1);
+  auto* cmd = bench->add_subcommand("models", "Latency of every shipped model per backend and thread count");
+  static BenchArgs a;
+  cmd->add_option("--models", a.models, "folder with manifest.json")->capture_default_str();
+  cmd->add_option("--json", a.json, "write the results here")->capture_default_str();
+  cmd->add_option("--iterations", a.iterations, "timed runs per configuration")->capture_default_str();
+  cmd->add_option("--warmup", a.warmup, "untimed runs first")->capture_default_str();
+  cmd->footer(
+      "Each run is one whole detector stage call on a 640x480 frame: resize, network, decoding,\n"
+      "NMS, association. Run it on a quiet machine; compare configurations of one run.\n"
+      "Example:\n  gpos bench models --json runs/bench_models.json");
+  cmd->callback([] {
+    Status s = RunBenchModels(a);
+    if (!s.ok()) Fail(s);
+  });
+}
+
+}  // namespace gpos::cli
