@@ -2,6 +2,7 @@
 #include "gpos/train/detector_trainer.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -34,11 +35,33 @@ uint64_t Mix(uint64_t a, uint64_t b) {
 }
 
 struct LossParts {
-  torch::Tensor total, heat, off, size, angle, assoc;
+  torch::Tensor total, heat, off, size, angle, assoc, giou;
 };
 
+// 1 - GIoU between predicted and target boxes at the supervised cells of one class, in cell units
+// (both boxes relative to the cell: centre (dx, dy), size exp(log w), exp(log h)).
+torch::Tensor GiouLossSum(const torch::Tensor& pred, const torch::Tensor& tgt, const torch::Tensor& m) {
+  auto corners = [](const torch::Tensor& r) {
+    const torch::Tensor cx = r.narrow(1, 0, 1), cy = r.narrow(1, 1, 1);
+    const torch::Tensor w = torch::exp(r.narrow(1, 2, 1).clamp(-6.0, 6.0));
+    const torch::Tensor h = torch::exp(r.narrow(1, 3, 1).clamp(-6.0, 6.0));
+    return std::array<torch::Tensor, 6>{cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2, w, h};
+  };
+  const auto p = corners(pred), t = corners(tgt);
+  const torch::Tensor iw = (torch::min(p[2], t[2]) - torch::max(p[0], t[0])).clamp_min(0);
+  const torch::Tensor ih = (torch::min(p[3], t[3]) - torch::max(p[1], t[1])).clamp_min(0);
+  const torch::Tensor inter = iw * ih;
+  const torch::Tensor uni = p[4] * p[5] + t[4] * t[5] - inter + 1e-7;
+  const torch::Tensor cw = torch::max(p[2], t[2]) - torch::min(p[0], t[0]);
+  const torch::Tensor ch = torch::max(p[3], t[3]) - torch::min(p[1], t[1]);
+  const torch::Tensor c = cw * ch + 1e-7;
+  const torch::Tensor giou = inter / uni - (c - uni) / c;
+  return ((1 - giou) * m).sum();
+}
+
 LossParts DetectorLoss(const torch::Tensor& out, const torch::Tensor& heat_t, const torch::Tensor& reg_t,
-                       const torch::Tensor& box_m, const torch::Tensor& angle_m, const torch::Tensor& assoc_m) {
+                       const torch::Tensor& box_m, const torch::Tensor& angle_m, const torch::Tensor& assoc_m,
+                       double giou_weight) {
   LossParts l;
   const torch::Tensor p = torch::sigmoid(out.narrow(1, 0, detector::kNumDetectorClasses)).clamp(1e-4, 1 - 1e-4);
   const torch::Tensor pos = heat_t.eq(1.0f).to(torch::kFloat);
@@ -53,19 +76,21 @@ LossParts DetectorLoss(const torch::Tensor& out, const torch::Tensor& heat_t, co
     return d.sum() / (2 * m.sum() + 1e-4);
   };
   // Box terms: each class over its own channels and cells, normalised by all supervised cells.
-  torch::Tensor off_sum = torch::zeros({}), size_sum = torch::zeros({});
+  torch::Tensor off_sum = torch::zeros({}), size_sum = torch::zeros({}), giou_sum = torch::zeros({});
   for (int c = 0; c < detector::kNumDetectorClasses; ++c) {
     const torch::Tensor m = box_m.narrow(1, c, 1);
     const int b = detector::kRegBox + 4 * c;
     off_sum = off_sum + ((reg.narrow(1, b, 2) - reg_t.narrow(1, b, 2)).abs() * m).sum();
     size_sum = size_sum + ((reg.narrow(1, b + 2, 2) - reg_t.narrow(1, b + 2, 2)).abs() * m).sum();
+    if (giou_weight > 0) giou_sum = giou_sum + GiouLossSum(reg.narrow(1, b, 4), reg_t.narrow(1, b, 4), m);
   }
   const torch::Tensor box_n = 2 * box_m.sum() + 1e-4;
   l.off = off_sum / box_n;
   l.size = size_sum / box_n;
+  l.giou = giou_sum / (box_m.sum() + 1e-4);
   l.angle = masked_l1(detector::kRegAngle, angle_m);
   l.assoc = masked_l1(detector::kRegAssoc, assoc_m);
-  l.total = l.heat + l.off + l.size + l.angle + l.assoc;
+  l.total = l.heat + l.off + l.size + l.angle + l.assoc + giou_weight * l.giou;
   return l;
 }
 
@@ -177,6 +202,7 @@ class JsonlLog {
 Status TrainDetectorOptions::Validate() const {
   if (data_dirs.empty()) return InvalidArgumentError("train detector: --data is required");
   if (out.empty()) return InvalidArgumentError("train detector: --out is required");
+  if (!(giou_weight >= 0)) return InvalidArgumentError("train detector: --giou-weight must be >= 0");
   if (epochs <= 0) return InvalidArgumentError("train detector: --epochs must be > 0, got " + std::to_string(epochs));
   if (batch <= 0) return InvalidArgumentError("train detector: --batch must be > 0, got " + std::to_string(batch));
   if (!(lr > 0) || lr > 1) return InvalidArgumentError("train detector: --lr must be in (0, 1]");
@@ -270,7 +296,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
                       {"train_images", n},
                       {"val_data", o.val_dir},
                       {"hyper", {{"epochs", o.epochs}, {"batch", o.batch}, {"lr", o.lr},
-                                 {"weight_decay", o.weight_decay}, {"augment", o.augment}, {"width", o.net_width}, {"stride", o.net_stride},
+                                 {"weight_decay", o.weight_decay}, {"augment", o.augment}, {"width", o.net_width}, {"stride", o.net_stride}, {"giou_weight", o.giou_weight},
                                  {"threads", o.threads}}},
                       {"preprocess", {{"color", "BGR"}, {"range", "0..255, normalised inside the net"},
                                       {"resize", "INTER_AREA to the input size"}}}};
@@ -317,7 +343,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
         for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
         opt.zero_grad();
         torch::Tensor out = net->forward(b.images);
-        LossParts l = DetectorLoss(out, b.heat, b.reg, b.box_m, b.angle_m, b.assoc_m);
+        LossParts l = DetectorLoss(out, b.heat, b.reg, b.box_m, b.angle_m, b.assoc_m, o.giou_weight);
         l.total.backward();
         torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
         opt.step();
@@ -335,7 +361,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
           log.Write({{"type", "step"}, {"epoch", epoch}, {"step", step}, {"loss", loss},
                      {"heat", l.heat.item<double>()}, {"off", l.off.item<double>()},
                      {"size", l.size.item<double>()}, {"angle", l.angle.item<double>()},
-                     {"assoc", l.assoc.item<double>()}, {"lr", lr}, {"elapsed_s", elapsed_s()}});
+                     {"assoc", l.assoc.item<double>()}, {"giou", l.giou.item<double>()}, {"lr", lr}, {"elapsed_s", elapsed_s()}});
         if ((o.max_steps >= 0 && step >= o.max_steps) ||
             (o.max_minutes > 0 && elapsed_s() > o.max_minutes * 60)) {
           stop = true;

@@ -5,7 +5,7 @@
 // augmented (detector_augment.h) with an RNG drawn from (seed, epoch, index), so a run is
 // reproducible from its seed and a resumed run continues exactly where it stopped. Loss: CenterNet
 // focal loss on the class heat + L1 on offset, log size, (sin, cos) and the association vector
-// (normalised, hands with a labelled owner). AdamW, linear warm-up then cosine decay.
+// (normalised, hands with a labelled owner), optionally + giou_weight x (1 - GIoU) of the boxes. AdamW, linear warm-up then cosine decay.
 //
 // Files: `out` is the training checkpoint (model + optimizer + meta, written atomically after every
 // epoch and at the end), `out` with ".weights.pt" appended holds the model and meta only (what we
@@ -44,6 +44,7 @@ struct TrainDetectorOptions {
   int threads = 2;
   int input_width_px = 320, input_height_px = 240;
   int net_width = 32;
+  double giou_weight = 0;      // weight of a (1 - GIoU) box term beside the L1 terms (TTFNet-style), 0 = off
   int net_stride = 4;          // 4, or 8 (full-resolution input through a stride-2 stem)
   int val_every_epochs = 1;
   int max_val_images = 300;

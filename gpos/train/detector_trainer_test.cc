@@ -94,6 +94,28 @@ TEST(DetectorTrainerTest, LossFallsWhenOverfittingFourImages) {
   EXPECT_EQ(ends, 1);
 }
 
+TEST(DetectorTrainerTest, GiouBoxLossTrainsAndIsLogged) {
+  ::gpos::testing::TempDir tmp;
+  TrainDetectorOptions o = Tiny(tmp.str() + "/det.ckpt");
+  o.epochs = 30;
+  o.augment = false;
+  o.giou_weight = 2.0;
+  GPOS_ASSERT_OK_AND_ASSIGN(TrainDetectorResult r, TrainDetector(o));
+  EXPECT_LT((r.step_losses[58] + r.step_losses[59]) / 2, 0.5 * (r.step_losses[0] + r.step_losses[1]) / 2);
+  std::ifstream log(o.out + ".log.jsonl");
+  double first_giou = -1, last_giou = -1;
+  for (std::string line; std::getline(log, line);) {
+    Json j = Json::parse(line);
+    if (j["type"] != "step") continue;
+    if (first_giou < 0) first_giou = j["giou"];
+    last_giou = j["giou"];
+  }
+  EXPECT_GT(first_giou, 0.0);
+  EXPECT_LT(last_giou, first_giou);
+  o.giou_weight = -1;
+  EXPECT_THAT(TrainDetector(o).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--giou-weight")));
+}
+
 TEST(DetectorTrainerTest, SameSeedSameWeightsAndResumeContinuesExactly) {
   ::gpos::testing::TempDir tmp;
   TrainDetectorOptions a = Tiny(tmp.str() + "/a.ckpt");
