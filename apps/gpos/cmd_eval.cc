@@ -2,9 +2,12 @@
 // (definitions in docs/detector.md and gpos/train/detector_metrics.h).
 #include <chrono>
 #include <iostream>
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "apps/gpos/commands.h"
+#include "gpos/core/hand.h"
 #include "gpos/core/json.h"
 #include "gpos/core/progress.h"
 #include "gpos/data/twin.h"
@@ -16,10 +19,46 @@ namespace gpos::cli {
 namespace {
 
 struct EvalArgs {
-  std::string data, model, json, sha256;
+  std::string data, model, json, sha256, draw_dir;
+  int draw = 8;
   float score_threshold = 0.3f;
   int threads = 1, batch = 8, limit = -1;
 };
+
+// Truth in green (hands; ignored hands dashed grey), detections at the operating point in red
+// (technician hands), orange (patient hands), blue (bodies), white (bed), each hand with its angle
+// arrow and a line to the body it was attached to.
+Status DrawDetections(const cv::Mat& img, const data::DetectionSample& s, const std::vector<detector::Detection>& dets,
+                      const EvalArgs& a, size_t idx) {
+  cv::Mat out = img.clone();
+  auto rect = [](const Box2d& b) { return cv::Rect(cv::Point(int(b.x0), int(b.y0)), cv::Point(int(b.x1), int(b.y1))); };
+  for (const auto& o : s.objects) {
+    if (o.category != data::kHand) continue;
+    const bool ignored = o.visible_fraction < data::kMinVisibleFraction;
+    cv::rectangle(out, rect(o.box), ignored ? cv::Scalar(128, 128, 128) : cv::Scalar(0, 220, 0), 1);
+  }
+  for (const auto& d : dets) {
+    if (d.score < a.score_threshold) continue;
+    cv::Scalar c = d.category == 1 ? (d.is_patient ? cv::Scalar(0, 140, 255) : cv::Scalar(0, 0, 255))
+                   : d.category == 2 ? cv::Scalar(255, 120, 0) : cv::Scalar(255, 255, 255);
+    cv::rectangle(out, rect(d.box), c, 1);
+    if (d.category == 1) {
+      const Vec2d ctr = d.box.center();
+      const Vec2d dir = AngleToDirection(d.angle_deg) * 0.6 * std::max(d.box.width(), d.box.height());
+      cv::arrowedLine(out, cv::Point(int(ctr.x()), int(ctr.y())), cv::Point(int(ctr.x() + dir.x()), int(ctr.y() + dir.y())), c, 1);
+      if (d.body_index >= 0) {
+        const Vec2d bc = dets[d.body_index].box.center();
+        cv::line(out, cv::Point(int(ctr.x()), int(ctr.y())), cv::Point(int(bc.x()), int(bc.y())), cv::Scalar(255, 120, 0), 1);
+      }
+    }
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(a.draw_dir, ec);
+  char name[32];
+  std::snprintf(name, sizeof(name), "/%06zu.png", idx);
+  if (!cv::imwrite(a.draw_dir + name, out)) return DataLossError("eval detector: cannot write " + a.draw_dir + name);
+  return OkStatus();
+}
 
 Status RunEvalDetector(const EvalArgs& a) {
   GPOS_ASSIGN_OR_RETURN(std::vector<data::DetectionSample> samples, data::LoadTwinDetect(a.data));
@@ -42,6 +81,11 @@ Status RunEvalDetector(const EvalArgs& a) {
       imgs.push_back(m);
     }
     GPOS_ASSIGN_OR_RETURN(auto d, det->ProcessBatch(imgs));
+    for (size_t k = 0; k < d.size(); ++k) {
+      const size_t idx = i + k;
+      if (!a.draw_dir.empty() && static_cast<int>(idx) < a.draw)
+        GPOS_RETURN_IF_ERROR(DrawDetections(imgs[k], samples[idx], d[k], a, idx));
+    }
     for (auto& x : d) dets.push_back(std::move(x));
     bar.Tick(static_cast<int64_t>(imgs.size()));
   }
@@ -78,6 +122,9 @@ void AddEvalCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--threads", a.threads, "LibTorch threads")->capture_default_str();
   cmd->add_option("--batch", a.batch, "images per forward pass")->capture_default_str();
+  cmd->add_option("--draw-dir", a.draw_dir, "write annotated images here (truth green, detections red/orange/blue)")
+      ->capture_default_str();
+  cmd->add_option("--draw", a.draw, "how many images to draw with --draw-dir")->capture_default_str();
   cmd->add_option("--limit", a.limit, "evaluate only the first N images (-1: all)")->capture_default_str();
   cmd->footer(
       "Example:\n"

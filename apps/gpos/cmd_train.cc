@@ -37,6 +37,8 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--weight-decay", o.weight_decay, "AdamW weight decay")->capture_default_str();
   cmd->add_option("--seed", o.seed, "seed of weights, data order and augmentation")->capture_default_str();
   cmd->add_option("--resume", o.resume, "continue from this training checkpoint")->capture_default_str();
+  cmd->add_option("--init", o.init, "fine-tune: start from these weights with a new optimizer and schedule")
+      ->capture_default_str();
   cmd->add_option("--threads", o.threads, "LibTorch and loader threads")->capture_default_str();
   cmd->add_option("--input", input, "network input size WxH (multiples of 16)")->capture_default_str();
   cmd->add_option("--width", o.net_width, "network width (channels at the output stride)")->capture_default_str();

@@ -202,6 +202,8 @@ class JsonlLog {
 Status TrainDetectorOptions::Validate() const {
   if (data_dirs.empty()) return InvalidArgumentError("train detector: --data is required");
   if (out.empty()) return InvalidArgumentError("train detector: --out is required");
+  if (!init.empty() && !resume.empty())
+    return InvalidArgumentError("train detector: --init and --resume exclude each other");
   if (!(giou_weight >= 0)) return InvalidArgumentError("train detector: --giou-weight must be >= 0");
   if (epochs <= 0) return InvalidArgumentError("train detector: --epochs must be > 0, got " + std::to_string(epochs));
   if (batch <= 0) return InvalidArgumentError("train detector: --batch must be > 0, got " + std::to_string(batch));
@@ -257,6 +259,19 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     int64_t start_epoch_step = 0;  // steps of start_epoch already done (a run stopped mid-epoch)
     int64_t step = 0;
     double prior_seconds = 0;
+    if (!o.init.empty()) {
+      GPOS_ASSIGN_OR_RETURN(nn::LoadedDetector init, nn::LoadDetectorCheckpoint(o.init));
+      if (init.net_options.width != nopt.width || init.net_options.stride != nopt.stride)
+        return InvalidArgumentError("--init " + o.init + ": net width " + std::to_string(init.net_options.width) +
+                                    " stride " + std::to_string(init.net_options.stride) + ", training uses width " +
+                                    std::to_string(nopt.width) + " stride " + std::to_string(nopt.stride));
+      torch::NoGradGuard no_grad;
+      auto src = init.net->named_parameters();
+      for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
+      auto src_b = init.net->named_buffers();
+      for (auto& b : net->named_buffers()) b.value().copy_(src_b[b.key()]);
+      Log()->info("initialised from {} (sha256 {})", o.init, init.sha256);
+    }
     if (!o.resume.empty()) {
       GPOS_ASSIGN_OR_RETURN(Json meta, nn::LoadDetectorTrainingState(o.resume, net, opt));
       auto codec_meta = detector::CodecOptionsFromJson(meta.value("codec", Json()));
@@ -292,6 +307,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     if (!log.ok()) return InvalidArgumentError("train detector: cannot open log " + log_path);
     Json base_meta = {{"codec", detector::CodecOptionsToJson(copt)},
                       {"seed", o.seed},
+                      {"init", o.init},
                       {"train_data", o.data_dirs},
                       {"train_images", n},
                       {"val_data", o.val_dir},

@@ -34,6 +34,8 @@ struct TrainDetectorOptions {
   std::string val_dir;                 // "" = no validation
   std::string out;                     // training checkpoint path
   std::string resume;                  // checkpoint to continue from, "" = fresh
+  std::string init;                    // start from these weights (fine-tuning: new optimizer and
+                                       // schedule), "" = random; not with resume
   std::string log_path;                // "" = out + ".log.jsonl"
   int epochs = 30;
   int batch = 16;

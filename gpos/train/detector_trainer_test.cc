@@ -159,6 +159,28 @@ TEST(DetectorTrainerTest, ShippedWeightsLoadInTheRuntimeStage) {
   EXPECT_THAT(TrainDetector(r).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("no optimizer state")));
 }
 
+TEST(DetectorTrainerTest, InitStartsFromGivenWeights) {
+  ::gpos::testing::TempDir tmp;
+  TrainDetectorOptions a = Tiny(tmp.str() + "/a.ckpt");
+  GPOS_ASSERT_OK(TrainDetector(a).status());
+  TrainDetectorOptions b = Tiny(tmp.str() + "/b.ckpt");
+  b.init = a.out + ".weights.pt";
+  b.lr = 1e-12;  // (almost) no update: the weights stay those of a
+  b.max_steps = 1;
+  GPOS_ASSERT_OK(TrainDetector(b).status());
+  const auto wa = Weights(a.out), wb = Weights(b.out);
+  ASSERT_EQ(wa.size(), wb.size());
+  double max_diff = 0;
+  for (size_t i = 0; i < wa.size(); ++i) max_diff = std::max(max_diff, double(std::abs(wa[i] - wb[i])));
+  EXPECT_LT(max_diff, 1e-6);
+  b.resume = a.out;
+  EXPECT_THAT(TrainDetector(b).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("exclude")));
+  TrainDetectorOptions c = Tiny(tmp.str() + "/c.ckpt");
+  c.init = a.out + ".weights.pt";
+  c.net_width = 16;
+  EXPECT_THAT(TrainDetector(c).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("width 8")));
+}
+
 TEST(DetectorTrainerTest, BadOptionsAndDataAreNamed) {
   ::gpos::testing::TempDir tmp;
   TrainDetectorOptions o = Tiny(tmp.str() + "/x.ckpt");
