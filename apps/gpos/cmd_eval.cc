@@ -13,6 +13,7 @@
 #include "gpos/data/twin.h"
 #include "gpos/stages/detector/hand_detector.h"
 #include "gpos/train/detector_metrics.h"
+#include "gpos/train/detector_trainer.h"
 
 namespace gpos::cli {
 
@@ -61,7 +62,7 @@ Status DrawDetections(const cv::Mat& img, const data::DetectionSample& s, const 
 }
 
 Status RunEvalDetector(const EvalArgs& a) {
-  GPOS_ASSIGN_OR_RETURN(std::vector<data::DetectionSample> samples, data::LoadTwinDetect(a.data));
+  GPOS_ASSIGN_OR_RETURN(std::vector<data::DetectionSample> samples, train::LoadDetectionSamples(a.data));
   if (samples.empty()) return InvalidArgumentError("eval detector: data set " + a.data + " has no images");
   if (a.limit >= 0 && static_cast<int>(samples.size()) > a.limit) samples.resize(a.limit);
   detector::HandDetectorOptions o;
@@ -112,7 +113,7 @@ void AddEvalCommand(CLI::App& app) {
   ev->footer("Example:\n  gpos eval detector --data data/det_val --model models/detector.pt --json runs/eval.json");
   auto* cmd = ev->add_subcommand("detector", "Hand mAP, angle error, association, patient filter, Det rate");
   static EvalArgs a;
-  cmd->add_option("--data", a.data, "twin detect set (gpos simulate dataset --task detect)")->required();
+  cmd->add_option("--data", a.data, "twin detect set (gpos simulate dataset --task detect), or coco-wholebody:ANNOTATIONS.json@IMAGE_ROOT")->required();
   cmd->add_option("--model", a.model, "detector model (.pt)")->required();
   cmd->add_option("--json", a.json, "write the metrics here too")->capture_default_str();
   cmd->add_option("--sha256", a.sha256, "expected sha256 of the model file ('' = do not check)")

@@ -26,7 +26,8 @@ void AddTrainCommand(CLI::App& app) {
   auto* cmd = train->add_subcommand("detector", "Train the hand/body/bed detector on twin detect sets");
   static train::TrainDetectorOptions o;
   static std::string input = "320x240";
-  cmd->add_option("--data", o.data_dirs, "training set(s) from `gpos simulate dataset --task detect` (repeatable)")
+  cmd->add_option("--data", o.data_dirs, "training set (repeatable): a `gpos simulate dataset --task detect` folder, or "
+                  "coco-wholebody:ANNOTATIONS.json@IMAGE_ROOT")
       ->required();
   cmd->add_option("--out", o.out, "training checkpoint (model + optimizer + meta); OUT.weights.pt = model only")
       ->required();

@@ -15,6 +15,7 @@
 
 #include "gpos/core/log.h"
 #include "gpos/core/progress.h"
+#include "gpos/data/coco_wholebody.h"
 #include "gpos/data/twin.h"
 #include "gpos/nn/detector_net.h"
 #include "gpos/stages/detector/hand_detector.h"
@@ -104,7 +105,7 @@ StatusOr<LoadedSet> LoadSet(const std::vector<std::string>& dirs, int W, int H, 
                             const std::string& what) {
   LoadedSet set;
   for (const std::string& d : dirs) {
-    GPOS_ASSIGN_OR_RETURN(std::vector<data::DetectionSample> s, data::LoadTwinDetect(d));
+    GPOS_ASSIGN_OR_RETURN(std::vector<data::DetectionSample> s, LoadDetectionSamples(d));
     if (s.empty()) return InvalidArgumentError(what + " " + d + ": no images");
     set.samples.insert(set.samples.end(), s.begin(), s.end());
   }
@@ -198,6 +199,25 @@ class JsonlLog {
 };
 
 }  // namespace
+
+StatusOr<std::vector<data::DetectionSample>> LoadDetectionSamples(const std::string& d) {
+  std::vector<data::DetectionSample> s;
+  const std::string cwb = "coco-wholebody:";
+  if (d.rfind(cwb, 0) == 0) {
+    // coco-wholebody:ANNOTATIONS.json@IMAGE_ROOT (persons -> bodies, hand boxes -> hands, angle
+    // from the hand keypoints, association to the annotation's own person; no bed, no patient).
+    const std::string spec = d.substr(cwb.size());
+    const size_t at = spec.rfind('@');
+    if (at == std::string::npos)
+      return InvalidArgumentError(d + ": expected coco-wholebody:ANNOTATIONS.json@IMAGE_ROOT");
+    data::CocoWholeBodyOptions co;
+    co.image_root = spec.substr(at + 1);
+    GPOS_ASSIGN_OR_RETURN(s, data::LoadCocoWholeBodyDetection(spec.substr(0, at), co));
+  } else {
+    GPOS_ASSIGN_OR_RETURN(s, data::LoadTwinDetect(d));
+  }
+  return s;
+}
 
 Status TrainDetectorOptions::Validate() const {
   if (data_dirs.empty()) return InvalidArgumentError("train detector: --data is required");

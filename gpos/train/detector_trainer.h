@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "gpos/core/status.h"
+#include "gpos/data/samples.h"
 #include "gpos/train/detector_metrics.h"
 
 namespace gpos::train {
@@ -68,5 +69,8 @@ struct TrainDetectorResult {
 };
 
 StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& options);
+
+// A detection data set by its spec: a twin detect folder, or coco-wholebody:ANNOTATIONS.json@IMAGE_ROOT.
+StatusOr<std::vector<data::DetectionSample>> LoadDetectionSamples(const std::string& spec);
 
 }  // namespace gpos::train

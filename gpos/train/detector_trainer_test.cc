@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "gpos/nn/detector_net.h"
 #include "gpos/sim/dataset.h"
@@ -179,6 +181,43 @@ TEST(DetectorTrainerTest, InitStartsFromGivenWeights) {
   c.init = a.out + ".weights.pt";
   c.net_width = 16;
   EXPECT_THAT(TrainDetector(c).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("width 8")));
+}
+
+// COCO-WholeBody in its real format (the keys the reader checks, keypoint lists of the real
+// lengths): one image, one person with a left hand.
+TEST(DetectorTrainerTest, TrainsOnCocoWholeBody) {
+  ::gpos::testing::TempDir tmp;
+  fs::create_directories(tmp.path() / "val2017");
+  cv::Mat img(240, 320, CV_8UC3, cv::Scalar(60, 70, 80));
+  cv::rectangle(img, cv::Rect(150, 100, 24, 28), cv::Scalar(150, 170, 210), cv::FILLED);
+  ASSERT_TRUE(cv::imwrite((tmp.path() / "val2017" / "000000000001.jpg").string(), img));
+  auto zeros = [](int n) {
+    std::string s;
+    for (int i = 0; i < n; ++i) s += std::string(i ? "," : "") + "0,0,0";
+    return s;
+  };
+  std::string hand;
+  for (int k = 0; k < 21; ++k) hand += std::string(k ? "," : "") + std::to_string(160 + k % 5) + "," + std::to_string(125 - k) + ",2";
+  const std::string json = R"({"images": [{"file_name": "000000000001.jpg", "height": 240, "width": 320, "id": 1}],
+ "categories": [{"id": 1, "name": "person"}],
+ "annotations": [{"id": 5, "image_id": 1, "category_id": 1, "iscrowd": 0, "area": 9000.0,
+   "bbox": [120, 60, 90, 170], "num_keypoints": 0, "keypoints": [)" + zeros(17) + R"(],
+   "foot_kpts": [)" + zeros(6) + R"(], "face_kpts": [)" + zeros(68) + R"(],
+   "lefthand_kpts": [)" + hand + R"(], "righthand_kpts": [)" + zeros(21) + R"(],
+   "lefthand_box": [150, 100, 24, 28], "righthand_box": [0, 0, 0, 0], "face_box": [0, 0, 0, 0],
+   "lefthand_valid": true, "righthand_valid": false, "face_valid": false, "foot_valid": false}]})";
+  std::ofstream(tmp.path() / "cwb.json") << json;
+  TrainDetectorOptions o = Tiny(tmp.str() + "/det.ckpt");
+  o.data_dirs = {"coco-wholebody:" + (tmp.path() / "cwb.json").string() + "@" + (tmp.path() / "val2017").string()};
+  o.batch = 1;
+  GPOS_ASSERT_OK_AND_ASSIGN(TrainDetectorResult r, TrainDetector(o));
+  EXPECT_EQ(r.steps, 1);
+  std::ifstream log(o.out + ".log.jsonl");
+  std::string first;
+  std::getline(log, first);
+  EXPECT_EQ(Json::parse(first)["meta"]["train_images"], 1);
+  o.data_dirs = {"coco-wholebody:" + (tmp.path() / "cwb.json").string()};
+  EXPECT_THAT(TrainDetector(o).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("IMAGE_ROOT")));
 }
 
 TEST(DetectorTrainerTest, BadOptionsAndDataAreNamed) {
