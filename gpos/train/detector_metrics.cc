@@ -21,7 +21,9 @@ Json DetectorMetrics::ToJson() const {
                {{"images", images}, {"gt_hands", gt_hands}, {"ignored_hands", ignored_hands},
                 {"matched_hands", matched_hands}, {"detected_hands", detected_hands}}},
               {"extra", {{"body_map50", body_map50}, {"bed_map50", bed_map50},
-                         {"matched_iou_median", matched_iou_median}, {"size_bias", size_bias}}}};
+                         {"matched_iou_median", matched_iou_median}, {"size_bias", size_bias},
+                         {"patient_as_technician", patient_as_technician},
+                         {"technician_as_patient", technician_as_patient}}}};
 }
 
 StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSample>& gt,
@@ -97,6 +99,8 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
       const data::DetObject& g = objs[best];
       if (g.angle_deg) angle_err.push_back(AngleDiffDeg(d.angle_deg, *g.angle_deg));
       if (d.is_patient == g.is_patient) ++patient_ok;
+      else if (g.is_patient) ++m.patient_as_technician;  // unsafe direction: a patient hand kept
+      else ++m.technician_as_patient;                     // safe direction: a technician hand dropped
       if (g.body_index >= 0) {
         ++assoc_n;
         if (d.body_index >= 0) {

@@ -39,6 +39,10 @@ struct DetectorMetrics {
   // Diagnostics of the matched hands: median IoU with the truth, and the mean of
   // (detected - true) (w + h) / (2 max(true w, h)) (> 0: boxes too large).
   double matched_iou_median = -1, size_bias = 0;
+  // The two directions of patient-filter errors among matched hands: a patient's hand marked as a
+  // technician's (unsafe: it would be eligible to move the table) and the reverse (safe: a
+  // technician's gesture is ignored).
+  int patient_as_technician = 0, technician_as_patient = 0;
   // The seven keys of the issue, plus "counts" and body/bed AP under "extra".
   Json ToJson() const;
 };

@@ -63,6 +63,8 @@ TEST(DetectorMetricsTest, EachErrorMovesItsOwnMetric) {
   EXPECT_NEAR(m->angle_mae_deg, 30.0, 1e-9);
   EXPECT_DOUBLE_EQ(m->assoc_acc, 0.0);
   EXPECT_DOUBLE_EQ(m->patient_filter_acc, 0.0);  // now attached to the patient's body
+  EXPECT_EQ(m->technician_as_patient, 1);
+  EXPECT_EQ(m->patient_as_technician, 0);
   EXPECT_DOUBLE_EQ(m->det_rate, 1.0);
   // No hand found: det_rate 0, AP 0.
   d.pop_back();
