@@ -25,7 +25,7 @@ void AddTrainCommand(CLI::App& app) {
   train->footer("Example:\n  gpos train detector --data data/det_train --val data/det_val --out runs/det/detector.ckpt");
   auto* cmd = train->add_subcommand("detector", "Train the hand/body/bed detector on twin detect sets");
   static train::TrainDetectorOptions o;
-  static std::string input = "320x240";
+  static std::string input = "640x480";
   cmd->add_option("--data", o.data_dirs, "training set (repeatable): a `gpos simulate dataset --task detect` folder, or "
                   "coco-wholebody:ANNOTATIONS.json@IMAGE_ROOT")
       ->required();
@@ -41,7 +41,7 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--init", o.init, "fine-tune: start from these weights with a new optimizer and schedule")
       ->capture_default_str();
   cmd->add_option("--threads", o.threads, "LibTorch and loader threads")->capture_default_str();
-  cmd->add_option("--input", input, "network input size WxH (multiples of 16)")->capture_default_str();
+  cmd->add_option("--input", input, "network input size WxH (multiples of 4 x --stride x 4)")->capture_default_str();
   cmd->add_option("--width", o.net_width, "network width (channels at the output stride)")->capture_default_str();
   cmd->add_option("--giou-weight", o.giou_weight, "weight of the (1 - GIoU) box loss beside L1 (0: off)")
       ->capture_default_str();
@@ -58,9 +58,12 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_flag("--no-augment", [](int64_t) { o.augment = false; }, "train without augmentation");
   cmd->footer(
       "Examples:\n"
-      "  gpos simulate dataset --task detect --count 1200 --seed 101 --out data/det_train\n"
-      "  gpos simulate dataset --task detect --count 100 --seed 9001 --lighting dim --gloves black --out data/det_val\n"
-      "  gpos train detector --data data/det_train --val data/det_val --out runs/det/detector.ckpt --epochs 30\n"
+      "  gpos simulate dataset --task detect --count 2000 --seed 101 --out data/det_train\n"
+      "  gpos simulate dataset --task detect --count 200 --seed 202 --out data/det_val\n"
+      "  gpos train detector --data data/det_train --val data/det_val --out runs/det/detector.ckpt\n"
+      "  gpos train detector --data data/det_train --val data/det_val --out runs/det/ft.ckpt \\\n"
+      "      --init runs/det/detector.ckpt.weights.pt --epochs 6 --lr 5e-4 --giou-weight 2\n"
+      "  gpos train detector --data coco-wholebody:coco_wholebody_train_v1.0.json@train2017 --out runs/det/cwb.ckpt\n"
       "  gpos train detector --data data/det_train --out runs/det/detector.ckpt --resume runs/det/detector.ckpt");
   cmd->callback([] {
     Status s = ParseWxH(input, &o.input_width_px, &o.input_height_px);

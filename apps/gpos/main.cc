@@ -37,6 +37,10 @@ int main(int argc, char** argv) {
       "  gpos simulate scenario ok_hold --seed 3 --out runs/ok_hold\n"
       "  gpos simulate dataset --task benchmark --count 4000 --seed 7 --out data/bench\n"
       "  gpos record --source sim:ok_hold --out runs/rec1\n"
+      "  gpos train detector --data data/det_train --val data/det_val --out runs/det/detector.ckpt\n"
+      "  gpos eval detector --data data/det_held --model models/detector.onnx --json runs/eval.json\n"
+      "  gpos export --model models/detector.pt --out models/detector.onnx\n"
+      "  gpos bench models --json runs/bench_models.json\n"
       "Run 'gpos <command> --help' for each command's options.");
   app.parse_complete_callback([&] { gpos::SetLogLevel(log_level); });
   gpos::sim::RegisterSimFrameSource();  // "sim:SCENARIO" for every command that opens a source

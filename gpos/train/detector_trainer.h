@@ -38,17 +38,17 @@ struct TrainDetectorOptions {
   std::string init;                    // start from these weights (fine-tuning: new optimizer and
                                        // schedule), "" = random; not with resume
   std::string log_path;                // "" = out + ".log.jsonl"
-  int epochs = 30;
+  int epochs = 20;
   int batch = 16;
   double lr = 2e-3;
   double weight_decay = 1e-4;
   double warmup_frac = 0.03;  // share of the steps with a linear warm-up
   uint64_t seed = 0;
   int threads = 2;
-  int input_width_px = 320, input_height_px = 240;
-  int net_width = 32;
+  int input_width_px = 640, input_height_px = 480;  // defaults: the shipped recipe (models/detector.md)
+  int net_width = 24;
   double giou_weight = 0;      // weight of a (1 - GIoU) box term beside the L1 terms (TTFNet-style), 0 = off
-  int net_stride = 4;          // 4, or 8 (full-resolution input through a stride-2 stem)
+  int net_stride = 8;          // 4, or 8 (full-resolution input through a stride-2 stem)
   int val_every_epochs = 1;
   int max_val_images = 300;
   int log_every_steps = 10;

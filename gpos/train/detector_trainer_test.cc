@@ -54,6 +54,7 @@ TrainDetectorOptions Tiny(const std::string& out) {
   o.input_width_px = 160;
   o.input_height_px = 128;
   o.net_width = 8;
+  o.net_stride = 4;
   o.quiet = true;
   return o;
 }
