@@ -41,7 +41,7 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--init", o.init, "fine-tune: start from these weights with a new optimizer and schedule")
       ->capture_default_str();
   cmd->add_option("--threads", o.threads, "LibTorch and loader threads")->capture_default_str();
-  cmd->add_option("--input", input, "network input size WxH (multiples of 4 x --stride x 4)")->capture_default_str();
+  cmd->add_option("--input", input, "network input size WxH (multiples of 4 x --stride)")->capture_default_str();
   cmd->add_option("--width", o.net_width, "network width (channels at the output stride)")->capture_default_str();
   cmd->add_option("--giou-weight", o.giou_weight, "weight of the (1 - GIoU) box loss beside L1 (0: off)")
       ->capture_default_str();
