@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
@@ -37,6 +38,12 @@ const std::string& SmallSet() {
     o.domain.height_px = 240;
     auto s = sim::WriteDataset(o);
     if (!s.ok()) ADD_FAILURE() << s.status().ToString();
+    static std::string to_remove;
+    to_remove = *d;
+    std::atexit([] {
+      std::error_code ec;
+      fs::remove_all(to_remove, ec);
+    });
     return d;
   }();
   return *dir;
