@@ -8,11 +8,14 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/gpos/commands.h"
+#include "gpos/core/hand.h"
 #include "gpos/core/progress.h"
 #include "gpos/io/recording.h"
 #include "gpos/sim/dataset.h"
 #include "gpos/sim/preview.h"
 #include "gpos/sim/scenario.h"
+#include "gpos/stages/detector/hand_detector.h"
+#include <opencv2/imgproc.hpp>
 
 namespace gpos::cli {
 namespace {
@@ -204,7 +207,9 @@ void AddDemoCommand(CLI::App& app) {
       "demo", "Demo: render a digital-twin scenario into a recording and write a preview sheet");
   static std::string scenario = "ok_hold", out = "runs/demo";
   static uint64_t seed = 3;
+  static std::string model = "models/detector.onnx";
   cmd->add_option("--scenario", scenario, "scenario to render")->capture_default_str();
+  cmd->add_option("--model", model, "detector run on the middle frame ('' = none)")->capture_default_str();
   cmd->add_option("--seed", seed, "seed")->capture_default_str();
   cmd->add_option("--out", out, "output folder")->capture_default_str();
   cmd->footer("Example:\n  gpos demo --scenario patient_ok --seed 5");
@@ -229,7 +234,45 @@ void AddDemoCommand(CLI::App& app) {
       std::cout << "  true target (ring centre, scanner frame): " << t.x() << ", " << t.y() << ", " << t.z() << " mm\n";
     }
     std::cout << "  recording: " << rec << " (" << player->frame_count() << " frames at " << player->fps() << " FPS)\n"
-              << "  preview:   " << png << "\n"
+              << "  preview:   " << png << "\n";
+    if (!model.empty()) {
+      // The shipped detector on the middle frame: hands (technician red, patient orange), bodies
+      // blue, the bed white, each hand with its angle and its body.
+      auto reader = io::RecordingReader::Open(rec);
+      if (!reader.ok()) return Fail(reader.status());
+      const size_t mid = (*reader)->size() / 2;
+      auto frame = (*reader)->Read(mid);
+      if (!frame.ok()) return Fail(frame.status());
+      detector::HandDetectorOptions ho;
+      ho.model_path = model;
+      auto det = detector::HandDetector::Create(ho);
+      if (!det.ok()) return Fail(det.status());
+      auto dets = (*det)->Process(frame->color);
+      if (!dets.ok()) return Fail(dets.status());
+      cv::Mat img = frame->color.clone();
+      int hands = 0, patient_hands = 0;
+      for (const auto& x : *dets) {
+        const cv::Scalar c = x.category == 1 ? (x.is_patient ? cv::Scalar(0, 140, 255) : cv::Scalar(0, 0, 255))
+                             : x.category == 2 ? cv::Scalar(255, 120, 0) : cv::Scalar(255, 255, 255);
+        cv::rectangle(img, cv::Point(int(x.box.x0), int(x.box.y0)), cv::Point(int(x.box.x1), int(x.box.y1)), c, 1);
+        if (x.category != 1) continue;
+        ++hands;
+        patient_hands += x.is_patient;
+        const Vec2d ctr = x.box.center(), dir = AngleToDirection(x.angle_deg) * 0.6 * x.box.width();
+        cv::arrowedLine(img, cv::Point(int(ctr.x()), int(ctr.y())),
+                        cv::Point(int(ctr.x() + dir.x()), int(ctr.y() + dir.y())), c, 1);
+        if (x.body_index >= 0) {
+          const Vec2d bc = (*dets)[x.body_index].box.center();
+          cv::line(img, cv::Point(int(ctr.x()), int(ctr.y())), cv::Point(int(bc.x()), int(bc.y())), cv::Scalar(255, 120, 0), 1);
+        }
+      }
+      const std::string det_png = out + "/detections.png";
+      if (!cv::imwrite(det_png, img)) return Fail(DataLossError(det_png + ": cannot write PNG"));
+      std::cout << "  detector:  " << model << " (" << (*det)->backend() << ") on frame " << mid << ": " << hands
+                << " hands (" << patient_hands << " the patient's), " << dets->size() - hands
+                << " bodies and beds -> " << det_png << "\n";
+    }
+    std::cout
               << "(the full positioning demo, with the pipeline and the simulated table, comes with the later issues)\n";
   });
 }
