@@ -9,6 +9,7 @@
 
 #include "apps/gpos/commands.h"
 #include "gpos/core/json.h"
+#include "gpos/eval/stats.h"
 #include "gpos/stages/detector/hand_detector.h"
 
 namespace gpos::cli {
@@ -22,10 +23,11 @@ struct BenchArgs {
   int warmup = 5;
 };
 
-Json Percentiles(std::vector<double> ms) {
-  std::sort(ms.begin(), ms.end());
-  auto at = [&](double q) { return ms[std::min(ms.size() - 1, static_cast<size_t>(q * (ms.size() - 1) + 0.5))]; };
-  return Json{{"median_ms", at(0.5)}, {"p99_ms", at(0.99)}, {"min_ms", ms.front()}, {"runs", ms.size()}};
+StatusOr<Json> Percentiles(const std::vector<double>& ms) {
+  GPOS_ASSIGN_OR_RETURN(double median, eval::Percentile(ms, 50.0));
+  GPOS_ASSIGN_OR_RETURN(double p99, eval::Percentile(ms, 99.0));
+  return Json{{"median_ms", median}, {"p99_ms", p99}, {"min_ms", *std::min_element(ms.begin(), ms.end())},
+              {"runs", ms.size()}};
 }
 
 Status RunBenchModels(const BenchArgs& a) {
@@ -54,7 +56,7 @@ Status RunBenchModels(const BenchArgs& a) {
           const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
           if (i >= a.warmup) ms.push_back(t);
         }
-        Json r = Percentiles(ms);
+        GPOS_ASSIGN_OR_RETURN(Json r, Percentiles(ms));
         r["backend"] = det->backend();
         r["threads"] = threads;
         r["batch"] = 1;

@@ -7,10 +7,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "apps/gpos/commands.h"
-#include "gpos/core/hand.h"
 #include "gpos/core/json.h"
 #include "gpos/core/progress.h"
 #include "gpos/data/twin.h"
+#include "gpos/stages/detector/draw.h"
 #include "gpos/stages/detector/hand_detector.h"
 #include "gpos/train/detector_metrics.h"
 #include "gpos/train/detector_trainer.h"
@@ -38,21 +38,7 @@ Status DrawDetections(const cv::Mat& img, const data::DetectionSample& s, const 
     const bool ignored = o.visible_fraction < data::kMinVisibleFraction;
     cv::rectangle(out, rect(o.box), ignored ? cv::Scalar(128, 128, 128) : cv::Scalar(0, 220, 0), 1);
   }
-  for (const auto& d : dets) {
-    if (d.score < a.score_threshold) continue;
-    cv::Scalar c = d.category == 1 ? (d.is_patient ? cv::Scalar(0, 140, 255) : cv::Scalar(0, 0, 255))
-                   : d.category == 2 ? cv::Scalar(255, 120, 0) : cv::Scalar(255, 255, 255);
-    cv::rectangle(out, rect(d.box), c, 1);
-    if (d.category == 1) {
-      const Vec2d ctr = d.box.center();
-      const Vec2d dir = AngleToDirection(d.angle_deg) * 0.6 * std::max(d.box.width(), d.box.height());
-      cv::arrowedLine(out, cv::Point(int(ctr.x()), int(ctr.y())), cv::Point(int(ctr.x() + dir.x()), int(ctr.y() + dir.y())), c, 1);
-      if (d.body_index >= 0) {
-        const Vec2d bc = dets[d.body_index].box.center();
-        cv::line(out, cv::Point(int(ctr.x()), int(ctr.y())), cv::Point(int(bc.x()), int(bc.y())), cv::Scalar(255, 120, 0), 1);
-      }
-    }
-  }
+  detector::DrawDetections(dets, a.score_threshold, &out);
   std::error_code ec;
   std::filesystem::create_directories(a.draw_dir, ec);
   char name[32];

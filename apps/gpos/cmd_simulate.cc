@@ -8,14 +8,13 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/gpos/commands.h"
-#include "gpos/core/hand.h"
 #include "gpos/core/progress.h"
 #include "gpos/io/recording.h"
 #include "gpos/sim/dataset.h"
 #include "gpos/sim/preview.h"
 #include "gpos/sim/scenario.h"
+#include "gpos/stages/detector/draw.h"
 #include "gpos/stages/detector/hand_detector.h"
-#include <opencv2/imgproc.hpp>
 
 namespace gpos::cli {
 namespace {
@@ -250,21 +249,11 @@ void AddDemoCommand(CLI::App& app) {
       auto dets = (*det)->Process(frame->color);
       if (!dets.ok()) return Fail(dets.status());
       cv::Mat img = frame->color.clone();
+      detector::DrawDetections(*dets, 0.0f, &img);  // the detector already applied its score threshold
       int hands = 0, patient_hands = 0;
       for (const auto& x : *dets) {
-        const cv::Scalar c = x.category == 1 ? (x.is_patient ? cv::Scalar(0, 140, 255) : cv::Scalar(0, 0, 255))
-                             : x.category == 2 ? cv::Scalar(255, 120, 0) : cv::Scalar(255, 255, 255);
-        cv::rectangle(img, cv::Point(int(x.box.x0), int(x.box.y0)), cv::Point(int(x.box.x1), int(x.box.y1)), c, 1);
-        if (x.category != 1) continue;
-        ++hands;
-        patient_hands += x.is_patient;
-        const Vec2d ctr = x.box.center(), dir = AngleToDirection(x.angle_deg) * 0.6 * x.box.width();
-        cv::arrowedLine(img, cv::Point(int(ctr.x()), int(ctr.y())),
-                        cv::Point(int(ctr.x() + dir.x()), int(ctr.y() + dir.y())), c, 1);
-        if (x.body_index >= 0) {
-          const Vec2d bc = (*dets)[x.body_index].box.center();
-          cv::line(img, cv::Point(int(ctr.x()), int(ctr.y())), cv::Point(int(bc.x()), int(bc.y())), cv::Scalar(255, 120, 0), 1);
-        }
+        hands += x.category == 1;
+        patient_hands += x.category == 1 && x.is_patient;
       }
       const std::string det_png = out + "/detections.png";
       if (!cv::imwrite(det_png, img)) return Fail(DataLossError(det_png + ": cannot write PNG"));

@@ -1,23 +1,13 @@
 // apps/gpos/cmd_train.cc: `gpos train detector` (gpos/train/detector_trainer.h).
 #include <iostream>
-#include <sstream>
+#include <tuple>
 
 #include "apps/gpos/commands.h"
+#include "gpos/sim/twin.h"
 #include "gpos/train/detector_trainer.h"
 
 namespace gpos::cli {
 
-namespace {
-
-Status ParseWxH(const std::string& s, int* w, int* h) {
-  char x = 0;
-  std::istringstream in(s);
-  if (!(in >> *w >> x >> *h) || x != 'x' || !in.eof())
-    return InvalidArgumentError("--input must be WxH (e.g. 320x240), got '" + s + "'");
-  return OkStatus();
-}
-
-}  // namespace
 
 void AddTrainCommand(CLI::App& app) {
   auto* train = app.add_subcommand("train", "Train the networks");
@@ -66,8 +56,9 @@ void AddTrainCommand(CLI::App& app) {
       "  gpos train detector --data coco-wholebody:coco_wholebody_train_v1.0.json@train2017 --out runs/det/cwb.ckpt\n"
       "  gpos train detector --data data/det_train --out runs/det/detector.ckpt --resume runs/det/detector.ckpt");
   cmd->callback([] {
-    Status s = ParseWxH(input, &o.input_width_px, &o.input_height_px);
-    if (!s.ok()) return Fail(s);
+    auto wh = sim::ParseResolution(input);
+    if (!wh.ok()) return Fail(wh.status().WithContext("--input"));
+    std::tie(o.input_width_px, o.input_height_px) = *wh;
     auto r = train::TrainDetector(o);
     if (!r.ok()) return Fail(r.status());
     std::cout << "trained " << r->steps << " steps (" << r->epochs_done << " epochs this run) in " << r->seconds

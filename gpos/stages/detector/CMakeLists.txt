@@ -3,4 +3,4 @@
 # LibTorch on the checkpoint (debugging, and the reference the ONNX path is checked against).
 gpos_add_component(gpos_detector DEPS gpos_core gpos_nn onnx_proto protobuf::libprotobuf ${OpenCV_LIBS}
   TEST_DEPS gpos_sim)
-gpos_add_benchmark(gpos_bench_detector SRCS detector_bench.cc DEPS gpos_detector benchmark::benchmark_main)
+gpos_add_benchmark(gpos_bench_detector SRCS detector_bench.cc DEPS gpos_detector gpos_eval benchmark::benchmark_main)

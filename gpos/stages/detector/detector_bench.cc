@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
 
+#include "gpos/eval/stats.h"
 #include "gpos/nn/detector_net.h"
 #include "gpos/nn/onnx_export.h"
 #include "gpos/stages/detector/hand_detector.h"
@@ -63,9 +64,8 @@ void BM_DetectorFrame(benchmark::State& state) {
     benchmark::DoNotOptimize(d);
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::sort(ms.begin(), ms.end());
-  state.counters["p50_ms"] = ms[ms.size() / 2];
-  state.counters["p99_ms"] = ms[std::min(ms.size() - 1, static_cast<size_t>(0.99 * ms.size()))];
+  state.counters["p50_ms"] = *eval::Percentile(ms, 50.0);  // ms holds at least one run
+  state.counters["p99_ms"] = *eval::Percentile(ms, 99.0);
   state.SetLabel(std::string(onnx ? "opencv-dnn" : "libtorch") + " input " + std::to_string(input_w) + "x" +
                  std::to_string(input_w * 3 / 4));
 }

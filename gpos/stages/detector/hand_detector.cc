@@ -55,7 +55,6 @@ std::vector<Detection> FinishDetections(const std::vector<RawDetection>& raw, do
                                         double scale_y, double nms_iou, int max_detections) {
   std::vector<Detection> dets;
   dets.reserve(raw.size());
-  const double s_mean = 0.5 * (scale_x + scale_y);
   for (const RawDetection& r : raw) {
     Detection d;
     d.category = r.class_index + 1;
@@ -63,7 +62,6 @@ std::vector<Detection> FinishDetections(const std::vector<RawDetection>& raw, do
     d.box = Box2d{r.box.x0 * scale_x, r.box.y0 * scale_y, r.box.x1 * scale_x, r.box.y1 * scale_y};
     d.angle_deg = r.angle_deg;  // exact for uniform scaling; approximate otherwise
     d.assoc_px = Vec2d(r.assoc_px.x() * scale_x, r.assoc_px.y() * scale_y);
-    (void)s_mean;
     dets.push_back(d);
   }
   dets = NmsPerCategory(dets, nms_iou);
@@ -98,6 +96,14 @@ namespace {
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// The frame at the network's input size (INTER_AREA, as in training); no copy when it already is.
+cv::Mat ToInputSize(const cv::Mat& bgr, int width, int height) {
+  if (bgr.cols == width && bgr.rows == height) return bgr.isContinuous() ? bgr : bgr.clone();
+  cv::Mat resized;
+  cv::resize(bgr, resized, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  return resized;
 }
 
 Status CheckImage(const cv::Mat& bgr) {
@@ -186,12 +192,7 @@ StatusOr<std::vector<std::vector<Detection>>> HandDetector::ProcessBatch(const s
   if (images.empty()) return all;
   for (const cv::Mat& m : images) GPOS_RETURN_IF_ERROR(CheckImage(m));
   std::vector<cv::Mat> resized(images.size());
-  for (size_t b = 0; b < images.size(); ++b) {
-    if (images[b].cols == W && images[b].rows == H)
-      resized[b] = images[b].isContinuous() ? images[b] : images[b].clone();
-    else
-      cv::resize(images[b], resized[b], cv::Size(W, H), 0, 0, cv::INTER_AREA);
-  }
+  for (size_t b = 0; b < images.size(); ++b) resized[b] = ToInputSize(images[b], W, H);
   GPOS_ASSIGN_OR_RETURN(std::vector<float> out, impl_->run(resized));
   const size_t per = out.size() / images.size();
   if (per != static_cast<size_t>(kNumDetectorChannels) * c.grid_width() * c.grid_height())
@@ -210,9 +211,7 @@ StatusOr<std::vector<Detection>> HandDetector::Process(const cv::Mat& bgr) {
 StatusOr<std::vector<float>> HandDetector::RawOutput(const cv::Mat& bgr) {
   GPOS_RETURN_IF_ERROR(CheckImage(bgr));
   const DetectorCodecOptions& c = impl_->codec_options;
-  cv::Mat resized;
-  cv::resize(bgr, resized, cv::Size(c.input_width_px, c.input_height_px), 0, 0, cv::INTER_AREA);
-  return impl_->run({resized});
+  return impl_->run({ToInputSize(bgr, c.input_width_px, c.input_height_px)});
 }
 
 std::vector<Detection> HandDetector::DecodeRaw(const float* raw, int image_width, int image_height) const {
