@@ -102,6 +102,16 @@ torch::Tensor DetectorNetImpl::forward(torch::Tensor x) {
   return torch::cat({heat, reg}, 1);
 }
 
+Status StatusFromTorchException(StatusCode code) {
+  try {
+    throw;
+  } catch (const c10::Error& e) {
+    return Status(code, e.what_without_backtrace());
+  } catch (...) {
+    return StatusFromCurrentException(code);
+  }
+}
+
 void ToChannelsLast(torch::nn::Module& m) {
   torch::NoGradGuard no_grad;
   for (auto& p : m.parameters())
@@ -133,7 +143,7 @@ Status SaveDetectorCheckpoint(const std::string& path, DetectorNet& net, Json me
     if (ec) return InternalError(path + ": cannot rename from " + tmp + ": " + ec.message());
     return OkStatus();
   } catch (...) {
-    return StatusFromCurrentException().WithContext("saving detector checkpoint " + path);
+    return StatusFromTorchException().WithContext("saving detector checkpoint " + path);
   }
 }
 
@@ -171,7 +181,7 @@ StatusOr<LoadedDetector> LoadDetectorCheckpoint(const std::string& path,
     out.net->load(model_ar);
     out.net->eval();
   } catch (...) {
-    return StatusFromCurrentException(StatusCode::kInvalidArgument)
+    return StatusFromTorchException(StatusCode::kInvalidArgument)
         .WithContext("detector model " + path + ": not a readable checkpoint");
   }
   return out;
@@ -199,7 +209,7 @@ StatusOr<Json> LoadDetectorTrainingState(const std::string& path, DetectorNet& n
                                   ": no optimizer state (a shipped model cannot be resumed)");
     optimizer.load(opt_ar);
   } catch (...) {
-    return StatusFromCurrentException(StatusCode::kInvalidArgument).WithContext("resuming from " + path);
+    return StatusFromTorchException(StatusCode::kInvalidArgument).WithContext("resuming from " + path);
   }
   return loaded.meta;
 }

@@ -88,6 +88,11 @@ StatusOr<LoadedDetector> LoadDetectorCheckpoint(const std::string& path,
 StatusOr<Json> LoadDetectorTrainingState(const std::string& path, DetectorNet& net,
                                          torch::optim::Optimizer& optimizer);
 
+// Call inside a catch block: the current exception as a Status. LibTorch's c10::Error carries its
+// message without the C++ backtrace that what() appends (a user sees the problem, not 20 frames);
+// anything else as StatusFromCurrentException.
+Status StatusFromTorchException(StatusCode code = StatusCode::kInternal);
+
 // Puts every 4-D parameter and buffer of a module in channels_last memory format (faster plain
 // convolutions on this CPU, PERF-NOTES.md). Feed it channels_last inputs too.
 void ToChannelsLast(torch::nn::Module& m);

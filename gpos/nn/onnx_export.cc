@@ -200,8 +200,8 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
     std::string bytes;
     if (!m.SerializeToString(&bytes)) return InternalError("ONNX export: cannot serialise the model");
     return bytes;
-  } catch (const std::exception& e) {
-    return InternalError(std::string("ONNX export: ") + e.what());
+  } catch (...) {
+    return StatusFromTorchException().WithContext("ONNX export");
   }
 }
 

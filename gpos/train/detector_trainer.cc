@@ -433,7 +433,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     result.seconds = elapsed_s();
     log.Write({{"type", "end"}, {"step", step}, {"elapsed_s", result.seconds}});
   } catch (...) {
-    return StatusFromCurrentException().WithContext("train detector");
+    return nn::StatusFromTorchException().WithContext("train detector");
   }
   return result;
 }

@@ -248,6 +248,8 @@ TEST(DetectorCheckpointTest, MissingWrongAndTamperedFilesAreRefused) {
   std::ofstream(junk) << "not a checkpoint";
   EXPECT_THAT(nn::LoadDetectorCheckpoint(junk).status(),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("junk.pt")));
+  // The problem, not LibTorch's C++ backtrace.
+  EXPECT_THAT(nn::LoadDetectorCheckpoint(junk).status().message(), ::testing::Not(HasSubstr("frame #")));
   nn::DetectorNet net(nn::DetectorNetOptions{8});
   const std::string good = tmp.str() + "/good.pt";
   GPOS_ASSERT_OK(nn::SaveDetectorCheckpoint(good, net, Json::object()));

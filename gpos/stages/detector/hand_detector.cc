@@ -160,7 +160,7 @@ StatusOr<std::unique_ptr<HandDetector>> HandDetector::Create(const HandDetectorO
       impl->torch_model.net->eval();
       if (options.channels_last) nn::ToChannelsLast(*impl->torch_model.net);
     } catch (...) {
-      return StatusFromCurrentException().WithContext("detector model " + options.model_path);
+      return nn::StatusFromTorchException().WithContext("detector model " + options.model_path);
     }
     impl->run = [p](const std::vector<cv::Mat>& imgs) -> StatusOr<std::vector<float>> {
       try {
@@ -174,7 +174,7 @@ StatusOr<std::unique_ptr<HandDetector>> HandDetector::Create(const HandDetectorO
         torch::Tensor out = p->torch_model.net->forward(x).contiguous();
         return std::vector<float>(out.data_ptr<float>(), out.data_ptr<float>() + out.numel());
       } catch (...) {
-        return StatusFromCurrentException().WithContext("hand detector (LibTorch)");
+        return nn::StatusFromTorchException().WithContext("hand detector (LibTorch)");
       }
     };
   }
