@@ -1,6 +1,9 @@
 // gpos/core/frame.cc: frame validation.
 #include "gpos/core/frame.h"
 
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 namespace gpos {
@@ -33,6 +36,24 @@ Status ValidateFrame(const Frame& f, const std::string& what) {
     }
   }
   return OkStatus();
+}
+
+cv::Matx23d AlignedCropAffine(const Box2d& box, double angle_deg, int crop, double scale) {
+  const double side = std::max(1.0, scale * std::max(box.width(), box.height()));
+  const double s = crop / side;
+  const double a = -angle_deg * M_PI / 180.0;  // rotate by -angle (clockwise-positive image convention)
+  const double ca = std::cos(a), sa = std::sin(a);
+  const Vec2d c = box.center();
+  // p' = s * R(a) (p - c) + crop/2 with R the image-clockwise rotation [ca -sa; sa ca].
+  return cv::Matx23d(s * ca, -s * sa, crop / 2.0 - s * (ca * c.x() - sa * c.y()),
+                     s * sa, s * ca, crop / 2.0 - s * (sa * c.x() + ca * c.y()));
+}
+
+void WarpAffineCorner(const cv::Mat& src, cv::Mat& dst, const cv::Matx23d& A, cv::Size size, int interpolation,
+                      int border_mode, const cv::Scalar& border_value) {
+  cv::Matx23d C = A;
+  for (int r = 0; r < 2; ++r) C(r, 2) = A(r, 2) + 0.5 * (A(r, 0) + A(r, 1)) - 0.5;
+  cv::warpAffine(src, dst, C, size, interpolation, border_mode, border_value);
 }
 
 }  // namespace gpos

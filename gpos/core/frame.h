@@ -31,4 +31,18 @@ Status ValidateFrame(const Frame& f, const std::string& what);
 // "CV_16UC1", "CV_8UC3", ...
 std::string MatTypeName(int type);
 
+// The hand crop aligned upright (ARCHITECTURE.md, stage 3): the 2x3 affine that maps frame pixels to
+// crop pixels. The crop is crop_size_px square, centred on the box centre, its side covering
+// crop_scale * max(box w, h) frame pixels, and rotated by -angle_deg (core/hand.h convention) so the
+// wrist -> middle MCP direction points up. Used by the twin's crops, training and the runtime alike:
+//   p_crop = s * R(-angle) * (p - c) + crop/2,  s = crop / (crop_scale * max(w, h)).
+cv::Matx23d AlignedCropAffine(const Box2d& box, double angle_deg, int crop_size_px, double crop_scale);
+
+// cv::warpAffine for an affine A written in the project's pixel convention (origin at the top-left
+// pixel CORNER, pixel i spans [i, i+1)). OpenCV puts pixel i's centre at coordinate i, so A is
+// shifted by A_lin * (0.5, 0.5) - (0.5, 0.5) first; without that the image content would sit up to
+// half a source pixel away from keypoints mapped by A.
+void WarpAffineCorner(const cv::Mat& src, cv::Mat& dst, const cv::Matx23d& A, cv::Size size, int interpolation,
+                      int border_mode = cv::BORDER_CONSTANT, const cv::Scalar& border_value = cv::Scalar());
+
 }  // namespace gpos

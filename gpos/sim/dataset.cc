@@ -173,17 +173,6 @@ SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fra
   return in;
 }
 
-cv::Matx23d AlignedCropAffine(const Box2d& box, double angle_deg, int crop, double scale) {
-  double side = std::max(1.0, scale * std::max(box.width(), box.height()));
-  double s = crop / side;
-  double a = -angle_deg * M_PI / 180.0;  // rotate by -angle (clockwise-positive image convention)
-  double ca = std::cos(a), sa = std::sin(a);
-  Vec2d c = box.center();
-  // p' = s * R(a) (p - c) + crop/2 with R the image-clockwise rotation [ca -sa; sa ca].
-  return cv::Matx23d(s * ca, -s * sa, crop / 2.0 - s * (ca * c.x() - sa * c.y()),
-                     s * sa, s * ca, crop / 2.0 - s * (sa * c.x() + ca * c.y()));
-}
-
 StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
   GPOS_RETURN_IF_ERROR(o.Validate());
   fs::path dir;
@@ -317,11 +306,9 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
           if (h.is_ok && ok_written + 1 > o.ok_fraction * (written + 1) + 1e-9) continue;
           cv::Matx23d A = AlignedCropAffine(h.box, h.angle_deg, o.crop_size_px, o.crop_scale);
           cv::Mat crop, mask;
-          cv::warpAffine(f.frame.color, crop, A, cv::Size(o.crop_size_px, o.crop_size_px), cv::INTER_LINEAR,
-                         cv::BORDER_CONSTANT);
+          WarpAffineCorner(f.frame.color, crop, A, cv::Size(o.crop_size_px, o.crop_size_px), cv::INTER_LINEAR);
           cv::Mat inst = (f.instance == h.instance);
-          cv::warpAffine(inst, mask, A, cv::Size(o.crop_size_px, o.crop_size_px), cv::INTER_NEAREST,
-                         cv::BORDER_CONSTANT);
+          WarpAffineCorner(inst, mask, A, cv::Size(o.crop_size_px, o.crop_size_px), cv::INTER_NEAREST);
           std::string name = Name6(written) + ".png";
           GPOS_RETURN_IF_ERROR(WritePng(dir / "crops" / name, crop, PngKind::kColor));
           GPOS_RETURN_IF_ERROR(WritePng(dir / "masks" / name, mask, PngKind::kMask));

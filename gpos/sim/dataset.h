@@ -56,7 +56,6 @@ std::vector<int> DatasetPngParams(PngKind kind);
 // The frame index -> scene intent policy of each task (exposed for tests and benchmarks).
 SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction);
 
-// Crop of a hand aligned upright: the 2x3 affine that maps frame pixels to crop pixels.
-cv::Matx23d AlignedCropAffine(const Box2d& box, double angle_deg, int crop_size_px, double crop_scale);
+// Hand crops use AlignedCropAffine (gpos/core/frame.h), the same alignment as the runtime.
 
 }  // namespace gpos::sim

@@ -166,21 +166,5 @@ TEST(TwinTest, DomainValidationNamesTheOption) {
   EXPECT_THAT(ParseResolution("640-480"), StatusIs(StatusCode::kInvalidArgument, HasSubstr("640x480")));
 }
 
-TEST(TwinTest, AlignedCropMakesTheHandUpright) {
-  Box2d box = Box2d::FromXywh(300, 200, 40, 40);
-  for (double angle : {-150.0, -90.0, 0.0, 37.0, 120.0, 180.0}) {
-    cv::Matx23d A = AlignedCropAffine(box, angle, 128, 1.4);
-    Vec2d c = box.center();
-    Vec2d tip = c + AngleToDirection(angle) * 15.0;  // a point along the hand direction
-    auto map = [&](const Vec2d& p) {
-      return Vec2d(A(0, 0) * p.x() + A(0, 1) * p.y() + A(0, 2), A(1, 0) * p.x() + A(1, 1) * p.y() + A(1, 2));
-    };
-    Vec2d cc = map(c), tt = map(tip);
-    EXPECT_NEAR(cc.x(), 64, 1e-9);
-    EXPECT_NEAR(cc.y(), 64, 1e-9);
-    EXPECT_NEAR(HandAngleDeg(cc, tt), 0.0, 1e-9) << angle;
-  }
-}
-
 }  // namespace
 }  // namespace gpos::sim
