@@ -7,5 +7,8 @@ add_subdirectory(eval)
 add_subdirectory(data)
 # The detector (issue 3): LibTorch network, runtime stage, training and metrics.
 add_subdirectory(nn)
+add_subdirectory(stages/common)
 add_subdirectory(stages/detector)
+# 2D hand landmarks: heatmap codec (torch-free).
+add_subdirectory(stages/hands)
 add_subdirectory(train)

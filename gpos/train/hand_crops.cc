@@ -116,6 +116,15 @@ StatusOr<HandTrainItem> PrepareHandItem(const data::HandSample& s, int size) {
     it.weight[k] = s.keypoint_weight[k];
   }
   it.box = data::TransformBox(A, s.box);
+  if (!s.crop_affine) {
+    it.frame_box = s.box;
+  } else if (s.source_box) {
+    it.frame_box = *s.source_box;
+  } else {
+    cv::Matx23d inv;
+    cv::invertAffineTransform(*s.crop_affine, inv);
+    it.frame_box = data::TransformBox(inv, s.box);
+  }
   if (s.keypoints_cam_m) {
     const HandKeypoints3d& X = *s.keypoints_cam_m;
     HandKeypoints3d rel;

@@ -34,10 +34,11 @@
 #include "gpos/core/hand.h"
 #include "gpos/core/status.h"
 #include "gpos/data/samples.h"
+#include "gpos/stages/hands/hand_models.h"
 
 namespace gpos::train {
 
-inline constexpr double kHandCropScale = 1.4;  // crop side / max(box w, h): the twin's and runtime's
+inline constexpr double kHandCropScale = hands::kCropScale;  // crop side / max(box w, h), as the runtime
 
 struct HandTrainItem {
   std::string id;                 // the sample's id
@@ -46,6 +47,7 @@ struct HandTrainItem {
   HandKeypoints2d keypoints{};    // crop px
   data::KeypointWeights weight{};
   Box2d box;                      // hand box in crop px
+  Box2d frame_box;                // hand box in the source frame px (PCK's normaliser)
   cv::Matx23d frame_to_crop = cv::Matx23d::eye();  // source frame px -> crop px
   std::optional<HandKeypoints3d> rel_mm;  // aligned root-relative mm (see above)
   std::optional<Vec3d> cam_t;

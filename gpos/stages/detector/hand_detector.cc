@@ -8,7 +8,7 @@
 
 #include "gpos/nn/detector_net.h"
 #include "gpos/nn/onnx_export.h"
-#include "gpos/stages/detector/onnx_model.h"
+#include "gpos/stages/common/onnx_model.h"
 
 namespace gpos::detector {
 
@@ -125,8 +125,8 @@ StatusOr<std::unique_ptr<HandDetector>> HandDetector::Create(const HandDetectorO
                                             : options.backend;
   Impl* p = impl.get();
   if (impl->backend == "opencv") {
-    OnnxExpectation e{nn::kOnnxInputName, 4, 3, nn::kOnnxOutputName, 4, kNumDetectorChannels};
-    GPOS_ASSIGN_OR_RETURN(OnnxModelFile f, ReadOnnxModelFile(options.model_path, e, options.expected_sha256));
+    stages::OnnxExpectation e{{{nn::kOnnxInputName, 4, 3}}, {{nn::kOnnxOutputName, 4, kNumDetectorChannels}}};
+    GPOS_ASSIGN_OR_RETURN(stages::OnnxModelFile f, stages::ReadOnnxModelFile(options.model_path, e, options.expected_sha256));
     impl->meta = f.meta;
     impl->sha256 = f.sha256;
     try {

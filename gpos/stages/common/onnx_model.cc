@@ -1,5 +1,5 @@
-// gpos/stages/detector/onnx_model.cc: see the header.
-#include "gpos/stages/detector/onnx_model.h"
+// gpos/stages/common/onnx_model.cc: see the header.
+#include "gpos/stages/common/onnx_model.h"
 
 #include <onnx/onnx_pb.h>
 
@@ -9,7 +9,7 @@
 
 #include "gpos/core/checksum.h"
 
-namespace gpos::detector {
+namespace gpos::stages {
 
 namespace {
 
@@ -56,26 +56,35 @@ StatusOr<OnnxModelFile> ReadOnnxModelFile(const std::string& path, const OnnxExp
     for (const auto& init : g.initializer()) is_init |= init.name() == in.name();
     if (!is_init) inputs.push_back(&in);
   }
-  if (inputs.size() != 1 || inputs[0]->name() != e.input_name)
-    return InvalidArgumentError(what + ": expected one input named \"" + e.input_name + "\", found " +
-                                std::to_string(inputs.size()) +
-                                (inputs.empty() ? std::string() : " (first \"" + inputs[0]->name() + "\")"));
-  f.input_dims = Dims(*inputs[0]);
-  if (static_cast<int>(f.input_dims.size()) != e.input_rank ||
-      (e.input_channels > 0 && f.input_dims[1] != e.input_channels))
-    return InvalidArgumentError(what + ": input \"" + e.input_name + "\" has shape " + DimsText(f.input_dims) +
-                                ", expected rank " + std::to_string(e.input_rank) + " with " +
-                                std::to_string(e.input_channels) + " channels");
-  const onnx::ValueInfoProto* out = nullptr;
-  for (const auto& o : g.output())
-    if (o.name() == e.output_name) out = &o;
-  if (!out) return InvalidArgumentError(what + ": no output named \"" + e.output_name + "\"");
-  f.output_dims = Dims(*out);
-  if (static_cast<int>(f.output_dims.size()) != e.output_rank ||
-      (e.output_channels > 0 && f.output_dims[1] != e.output_channels))
-    return InvalidArgumentError(what + ": output \"" + e.output_name + "\" has shape " +
-                                DimsText(f.output_dims) + ", expected rank " + std::to_string(e.output_rank) +
-                                " with " + std::to_string(e.output_channels) + " channels");
+  auto check = [&](const onnx::ValueInfoProto& v, const OnnxTensorSpec& t, const char* kind) -> Status {
+    const std::vector<int64_t> d = Dims(v);
+    if (static_cast<int>(d.size()) != t.rank || (t.channels > 0 && d[1] != t.channels))
+      return InvalidArgumentError(what + ": " + kind + " \"" + t.name + "\" has shape " + DimsText(d) +
+                                  ", expected rank " + std::to_string(t.rank) +
+                                  (t.channels > 0 ? " with " + std::to_string(t.channels) + " channels" : std::string()));
+    f.dims[t.name] = d;
+    return OkStatus();
+  };
+  std::string want, have;
+  for (const auto& t : e.inputs) want += (want.empty() ? "\"" : ", \"") + t.name + "\"";
+  for (const auto* in : inputs) have += (have.empty() ? "\"" : ", \"") + in->name() + "\"";
+  if (inputs.size() != e.inputs.size())
+    return InvalidArgumentError(what + ": expected the input(s) " + want + ", found " + std::to_string(inputs.size()) +
+                                (have.empty() ? std::string() : " (" + have + ")"));
+  for (const auto& t : e.inputs) {
+    const onnx::ValueInfoProto* in = nullptr;
+    for (const auto* v : inputs)
+      if (v->name() == t.name) in = v;
+    if (!in) return InvalidArgumentError(what + ": expected the input(s) " + want + ", found " + have);
+    GPOS_RETURN_IF_ERROR(check(*in, t, "input"));
+  }
+  for (const auto& t : e.outputs) {
+    const onnx::ValueInfoProto* out = nullptr;
+    for (const auto& o : g.output())
+      if (o.name() == t.name) out = &o;
+    if (!out) return InvalidArgumentError(what + ": no output named \"" + t.name + "\"");
+    GPOS_RETURN_IF_ERROR(check(*out, t, "output"));
+  }
   for (const auto& p : m.metadata_props())
     if (p.key() == "gpos_meta") {
       f.meta = Json::parse(p.value(), nullptr, false);
@@ -86,4 +95,4 @@ StatusOr<OnnxModelFile> ReadOnnxModelFile(const std::string& path, const OnnxExp
   return f;
 }
 
-}  // namespace gpos::detector
+}  // namespace gpos::stages
