@@ -14,6 +14,7 @@
 #include "gpos/stages/detector/hand_detector.h"
 #include "gpos/train/detector_metrics.h"
 #include "gpos/train/detector_trainer.h"
+#include "gpos/train/hand_eval.h"
 
 namespace gpos::cli {
 
@@ -96,7 +97,8 @@ Status RunEvalDetector(const EvalArgs& a) {
 void AddEvalCommand(CLI::App& app) {
   auto* ev = app.add_subcommand("eval", "Evaluate the networks");
   ev->require_subcommand(1);
-  ev->footer("Example:\n  gpos eval detector --data data/det_val --model models/detector.pt --json runs/eval.json");
+  ev->footer("Examples:\n  gpos eval detector --data data/det_val --model models/detector.pt --json runs/eval.json\n"
+             "  gpos eval hands --data data/hands_held_dark --models models --json runs/eval_hands.json");
   auto* cmd = ev->add_subcommand("detector", "Hand mAP, angle error, association, patient filter, Det rate");
   static EvalArgs a;
   cmd->add_option("--data", a.data, "twin detect set (gpos simulate dataset --task detect), or coco-wholebody:ANNOTATIONS.json@IMAGE_ROOT")->required();
@@ -121,6 +123,40 @@ void AddEvalCommand(CLI::App& app) {
     if (a.batch <= 0) return Fail(InvalidArgumentError("--batch must be > 0"));
     Status s = RunEvalDetector(a);
     if (!s.ok()) Fail(s);
+  });
+
+  auto* hc = ev->add_subcommand("hands", "2D PCK / EPE, 3D MPJPE / PA-MPJPE, OK AUC / TP / TN, HaGRID-18 F1 of the "
+                                         "runtime hand models on hand crops");
+  static train::EvalHandsOptions h;
+  static std::string json;
+  hc->add_option("--data", h.data, "hand crops: a `gpos simulate dataset --task hands` folder, hanco:ROOT or "
+                 "hagrid:ANNOTATIONS_DIR@IMAGES_DIR")->required();
+  hc->add_option("--models", h.models, "folder with landmarks.onnx and pose.onnx (checksums from its manifest.json)")
+      ->capture_default_str();
+  hc->add_option("--landmarks", h.landmarks_path, "landmark ONNX model instead of MODELS/landmarks.onnx (not checksummed)")
+      ->capture_default_str();
+  hc->add_option("--pose", h.pose_path, "pose ONNX model instead of MODELS/pose.onnx (not checksummed)")
+      ->capture_default_str();
+  hc->add_option("--json", json, "write the metrics here too")->capture_default_str();
+  hc->add_option("--threads", h.threads, "OpenCV DNN threads")->capture_default_str();
+  hc->add_option("--batch", h.batch, "hands per forward pass")->capture_default_str();
+  hc->add_option("--limit", h.limit, "evaluate only the first N crops (-1: all)")->capture_default_str();
+  hc->add_option("--draw", h.draw, "write a contact sheet of the first crops with their predictions (PNG)")
+      ->capture_default_str();
+  hc->add_option("--draw-count", h.draw_count, "crops on the contact sheet")->capture_default_str();
+  hc->add_flag("--quiet", h.quiet, "no progress bars");
+  hc->footer(
+      "Examples:\n"
+      "  gpos eval hands --data data/hands_held_dark --models models --json runs/eval_hands_dark.json\n"
+      "  gpos eval hands --data data/hands_held_gloves --models models --draw docs/images/hands_gloves.png");
+  hc->callback([] {
+    auto r = train::EvaluateHands(h);
+    if (!r.ok()) return Fail(r.status());
+    std::cout << r->dump(2) << "\n";
+    if (!json.empty()) {
+      Status s = WriteJsonFile(json, *r);
+      if (!s.ok()) return Fail(s);
+    }
   });
 }
 

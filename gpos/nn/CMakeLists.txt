@@ -1,2 +1,6 @@
-# nn: LibTorch modules (the hand/body/bed detector), their checkpoints and their ONNX export.
-gpos_add_component(gpos_nn DEPS gpos_core ${TORCH_LIBRARIES} onnx onnx_proto protobuf::libprotobuf)
+# nn: LibTorch modules (the hand/body/bed detector, the landmark net, the MobileOne pose net), their
+# checkpoints and their ONNX export. Tests compare the exports with OpenCV DNN, hence its libraries.
+gpos_add_component(gpos_nn DEPS gpos_core ${TORCH_LIBRARIES} onnx onnx_proto protobuf::libprotobuf
+  TEST_DEPS ${OpenCV_LIBS})
+gpos_add_benchmark(gpos_bench_mobileone SRCS mobileone_bench.cc DEPS gpos_nn ${OpenCV_LIBS} benchmark::benchmark_main)
+gpos_add_benchmark(gpos_bench_landmark SRCS landmark_bench.cc DEPS gpos_nn ${OpenCV_LIBS} benchmark::benchmark_main)

@@ -1,5 +1,6 @@
 // gpos/nn/onnx_export.h: writes the project's LibTorch networks as ONNX models for the real-time
-// path (OpenCV DNN, or any ONNX runtime an integrator deploys with).
+// path (OpenCV DNN, or any ONNX runtime an integrator deploys with). The graphs are written with
+// gpos/nn/onnx_graph.h; the landmark and pose nets' exporters sit beside those nets.
 //
 // What the exported graph holds (docs/onnx.md):
 //   - batch-norm folded into the preceding convolution (inference statistics), ReLU kept
@@ -33,7 +34,9 @@ inline constexpr int kOnnxOpset = 11;
 // The serialised ModelProto of a loaded detector (its meta["codec"] gives H and W).
 StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model);
 
-// Loads `pt` and writes its ONNX model to `onnx_path` atomically.
+// Loads `pt` and writes its ONNX model to `onnx_path` atomically. Dispatches on the checkpoint's
+// meta "format": gpos-detector (ExportDetectorOnnx), gpos-landmarks (ExportLandmarkOnnx,
+// gpos/nn/landmark_net.h), gpos-pose (ExportPoseOnnx, gpos/nn/pose_net.h).
 Status ExportModelFile(const std::string& pt, const std::string& onnx_path);
 
 }  // namespace gpos::nn
