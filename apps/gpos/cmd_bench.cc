@@ -11,6 +11,7 @@
 #include "gpos/core/json.h"
 #include "gpos/eval/stats.h"
 #include "gpos/stages/detector/hand_detector.h"
+#include "gpos/stages/hands/hand_models.h"
 
 namespace gpos::cli {
 
@@ -36,7 +37,7 @@ Status RunBenchModels(const BenchArgs& a) {
   if (a.iterations < 1) return InvalidArgumentError("--iterations must be >= 1");
   Json out = {{"models", Json::array()}, {"hardware_threads", std::thread::hardware_concurrency()}};
   for (const Json& e : manifest.value("models", Json::array())) {
-    if (e.value("task", "") != "detector") continue;  // the per-hand networks come with their issues
+    if (e.value("task", "") != "detector") continue;  // the per-hand networks: below, together
     Json model = {{"name", e["name"]}, {"task", e["task"]}, {"runs", Json::array()}};
     for (const char* kind : {"onnx", "pt"}) {
       if (!e["files"].contains(kind)) continue;
@@ -66,6 +67,50 @@ Status RunBenchModels(const BenchArgs& a) {
                   << "  median " << r["median_ms"].get<double>() << " ms  p99 " << r["p99_ms"].get<double>() << " ms\n";
         model["runs"].push_back(r);
       }
+    }
+    out["models"].push_back(model);
+  }
+  // The per-hand stages (landmarks + pose + gesture heads) as the pipeline runs them: one thread,
+  // K hands of a 640x480 frame cropped and batched through each network.
+  const Json* lm = nullptr;
+  const Json* pose = nullptr;
+  for (const Json& e : manifest.value("models", Json::array())) {
+    if (e.value("task", "") == "landmarks") lm = &e;
+    if (e.value("task", "") == "pose") pose = &e;
+  }
+  if (lm && pose) {
+    hands::HandModelsOptions o;
+    o.landmarks_path = (fs::path(a.models) / (*lm)["files"]["onnx"]["path"].get<std::string>()).string();
+    o.landmarks_sha256 = (*lm)["files"]["onnx"]["sha256"].get<std::string>();
+    o.pose_path = (fs::path(a.models) / (*pose)["files"]["onnx"]["path"].get<std::string>()).string();
+    o.pose_sha256 = (*pose)["files"]["onnx"]["sha256"].get<std::string>();
+    o.threads = 1;
+    GPOS_ASSIGN_OR_RETURN(auto m, hands::HandModels::Create(o));
+    cv::Mat frame(480, 640, CV_8UC3);
+    cv::RNG rng(2);
+    rng.fill(frame, cv::RNG::UNIFORM, 0, 256);
+    Json model = {{"name", "hands"}, {"task", "landmarks + pose + gesture"}, {"runs", Json::array()}};
+    for (int k : {1, 2, 4, 8}) {
+      std::vector<double> ms;
+      for (int i = 0; i < a.warmup + a.iterations; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        std::vector<hands::HandCropInput> in;
+        for (int h = 0; h < k; ++h)
+          in.push_back(hands::CropHand(frame, Box2d::FromXywh(60 + 60 * h, 200, 42, 42), 15.0 * h, m->input_size()));
+        GPOS_RETURN_IF_ERROR(m->Run(in).status());
+        const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        if (i >= a.warmup) ms.push_back(t);
+      }
+      GPOS_ASSIGN_OR_RETURN(Json r, Percentiles(ms));
+      r["backend"] = "opencv";
+      r["threads"] = 1;
+      r["hands"] = k;
+      r["per_hand_median_ms"] = r["median_ms"].get<double>() / k;
+      r["input"] = std::to_string(m->input_size()) + " px aligned crops";
+      std::cout << "hands  opencv  threads 1  " << k << " hand(s)  median " << r["median_ms"].get<double>()
+                << " ms  p99 " << r["p99_ms"].get<double>() << " ms  per hand " << r["per_hand_median_ms"].get<double>()
+                << " ms\n";
+      model["runs"].push_back(r);
     }
     out["models"].push_back(model);
   }
