@@ -15,6 +15,8 @@
 #include "gpos/sim/scenario.h"
 #include "gpos/stages/detector/draw.h"
 #include "gpos/stages/detector/hand_detector.h"
+#include "gpos/stages/hands/hand_models.h"
+#include <opencv2/imgproc.hpp>
 
 namespace gpos::cli {
 namespace {
@@ -209,6 +211,10 @@ void AddDemoCommand(CLI::App& app) {
   static std::string model = "models/detector.onnx";
   cmd->add_option("--scenario", scenario, "scenario to render")->capture_default_str();
   cmd->add_option("--model", model, "detector run on the middle frame ('' = none)")->capture_default_str();
+  static std::string hand_models = "models";
+  cmd->add_option("--hand-models", hand_models,
+                  "folder with landmarks.onnx and pose.onnx, run on the technician hands found ('' = none)")
+      ->capture_default_str();
   cmd->add_option("--seed", seed, "seed")->capture_default_str();
   cmd->add_option("--out", out, "output folder")->capture_default_str();
   cmd->footer("Example:\n  gpos demo --scenario patient_ok --seed 5");
@@ -255,11 +261,49 @@ void AddDemoCommand(CLI::App& app) {
         hands += x.category == 1;
         patient_hands += x.category == 1 && x.is_patient;
       }
+      // The hand models on every technician hand: skeleton (green), ring centre (yellow), OK score.
+      std::string hand_report;
+      namespace fs = std::filesystem;
+      if (!hand_models.empty() && fs::exists(fs::path(hand_models) / "landmarks.onnx") &&
+          fs::exists(fs::path(hand_models) / "pose.onnx")) {
+        hands::HandModelsOptions mo;
+        mo.landmarks_path = (fs::path(hand_models) / "landmarks.onnx").string();
+        mo.pose_path = (fs::path(hand_models) / "pose.onnx").string();
+        auto hm = hands::HandModels::Create(mo);
+        if (!hm.ok()) return Fail(hm.status());
+        std::vector<hands::HandCropInput> in;
+        std::vector<const detector::Detection*> which;
+        for (const auto& x : *dets)
+          if (x.category == 1 && !x.is_patient) {
+            in.push_back(hands::CropHand(frame->color, x.box, x.angle_deg, (*hm)->input_size()));
+            which.push_back(&x);
+          }
+        auto est = (*hm)->Run(in);
+        if (!est.ok()) return Fail(est.status());
+        const auto& parents = HandKeypointParents();
+        for (size_t i = 0; i < est->size(); ++i) {
+          const hands::HandEstimate& e = (*est)[i];
+          auto P = [](const Vec2d& p) { return cv::Point2d(p.x(), p.y()); };
+          for (int k = 1; k < kNumHandKeypoints; ++k)
+            cv::line(img, P(e.keypoints_frame_px[parents[k]]), P(e.keypoints_frame_px[k]), cv::Scalar(0, 230, 0), 1,
+                     cv::LINE_AA);
+          cv::circle(img, P(e.ring_centre_frame_px), 3, cv::Scalar(0, 230, 255), -1, cv::LINE_AA);
+          char t[48];
+          std::snprintf(t, sizeof(t), "OK %.2f", e.ok_prob);
+          cv::putText(img, t, cv::Point(int(which[i]->box.x0), int(which[i]->box.y1) + 14), cv::FONT_HERSHEY_SIMPLEX,
+                      0.45, e.ok_prob >= 0.5 ? cv::Scalar(0, 255, 0) : cv::Scalar(200, 200, 200), 1, cv::LINE_AA);
+          char line[160];
+          std::snprintf(line, sizeof(line), "\n  technician hand %zu: OK %.2f, ring centre (%.1f, %.1f) px", i + 1,
+                        e.ok_prob, e.ring_centre_frame_px.x(), e.ring_centre_frame_px.y());
+          hand_report += line;
+        }
+        if (est->empty()) hand_report = "\n  hand models: no technician hand on this frame";
+      }
       const std::string det_png = out + "/detections.png";
       if (!cv::imwrite(det_png, img)) return Fail(DataLossError(det_png + ": cannot write PNG"));
       std::cout << "  detector:  " << model << " (" << (*det)->backend() << ") on frame " << mid << ": " << hands
                 << " hands (" << patient_hands << " the patient's), " << dets->size() - hands
-                << " bodies and beds -> " << det_png << "\n";
+                << " bodies and beds -> " << det_png << hand_report << "\n";
     }
     std::cout
               << "(the full positioning demo, with the pipeline and the simulated table, comes with the later issues)\n";
