@@ -183,6 +183,34 @@ TEST(HandTrainerTest, ExportedModelsRunThroughTheRuntimeStageAndEvalGivesEveryMe
   EXPECT_THAT(hands::HandModels::Create(o).status(), StatusIs(StatusCode::kDataLoss, HasSubstr("sha256")));
 }
 
+TEST(HandTrainerTest, TheLibTorchAndOpenCvBackendsGiveTheSameEstimates) {
+  const Trained& t = Models();
+  const std::string dir = Root() + "/models_eq";
+  fs::create_directories(dir);
+  GPOS_ASSERT_OK(nn::ExportModelFile(t.landmarks, dir + "/landmarks.onnx"));
+  GPOS_ASSERT_OK(nn::ExportModelFile(t.gesture, dir + "/pose.onnx"));
+  GPOS_ASSERT_OK_AND_ASSIGN(auto cv_models, hands::HandModels::Create({dir + "/landmarks.onnx", dir + "/pose.onnx"}));
+  GPOS_ASSERT_OK_AND_ASSIGN(auto torch_models, hands::HandModels::Create({t.landmarks, t.gesture}));
+  EXPECT_EQ(cv_models->backend(), "opencv");
+  EXPECT_EQ(torch_models->backend(), "torch");
+  GPOS_ASSERT_OK_AND_ASSIGN(auto samples, LoadHandSamples(Root() + "/hands"));
+  samples.resize(6);
+  GPOS_ASSERT_OK_AND_ASSIGN(auto items, PrepareHandItems(samples, 64, 1, "eq", true));
+  std::vector<hands::HandCropInput> in;
+  for (const auto& it : items) in.push_back({it.image, it.frame_to_crop});
+  GPOS_ASSERT_OK_AND_ASSIGN(auto a, cv_models->Run(in));
+  GPOS_ASSERT_OK_AND_ASSIGN(auto b, torch_models->Run(in));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    for (int k = 0; k < kNumHandKeypoints; ++k) {
+      EXPECT_NEAR((a[i].keypoints_frame_px[k] - b[i].keypoints_frame_px[k]).norm(), 0.0, 0.01) << i << " " << k;
+      EXPECT_NEAR((a[i].pose_camera_mm[k] - b[i].pose_camera_mm[k]).norm(), 0.0, 0.01) << i << " " << k;
+    }
+    EXPECT_NEAR(a[i].ok_prob, b[i].ok_prob, 1e-4);
+    EXPECT_EQ(a[i].hagrid_class, b[i].hagrid_class);
+  }
+}
+
 TEST(HandTrainerTest, BadOptionsAndDataGiveClearErrors) {
   TrainHandsOptions o = Tiny(HandModel::kPose, Root() + "/x.pt");
   EXPECT_THAT(TrainHands(o).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--landmarks")));

@@ -9,6 +9,7 @@
 #include "gpos/core/frame.h"
 #include "gpos/stages/common/onnx_model.h"
 #include "gpos/stages/hands/heatmap_codec.h"
+#include "gpos/stages/hands/torch_hand_nets.h"
 
 namespace gpos::hands {
 
@@ -17,13 +18,17 @@ struct HandModels::Impl {
   stages::OnnxModelFile landmarks_file, pose_file;
   int size = 0;
   std::unique_ptr<HeatmapCodec> codec;
-  cv::Mat last_heat;  // the heatmaps of the last RunLandmarks, the pose network's second input
+  cv::Mat last_heat;
+  std::string backend;      // "opencv" | "torch"
+  TorchHandNetsPtr torch;   // the torch backend  // the heatmaps of the last RunLandmarks, the pose network's second input
 };
 
 Status HandModelsOptions::Validate() const {
   if (landmarks_path.empty()) return InvalidArgumentError("hand models: the landmark model path is empty");
   if (pose_path.empty()) return InvalidArgumentError("hand models: the pose model path is empty");
   if (threads < 0) return InvalidArgumentError("hand models: threads must be >= 0");
+  if (backend != "auto" && backend != "opencv" && backend != "torch")
+    return InvalidArgumentError("hand models: backend must be auto, opencv or torch, got " + backend);
   return OkStatus();
 }
 
@@ -41,11 +46,36 @@ const Json& HandModels::landmarks_meta() const { return impl_->landmarks_file.me
 const Json& HandModels::pose_meta() const { return impl_->pose_file.meta; }
 const std::string& HandModels::landmarks_sha256() const { return impl_->landmarks_file.sha256; }
 const std::string& HandModels::pose_sha256() const { return impl_->pose_file.sha256; }
+const std::string& HandModels::backend() const { return impl_->backend; }
 
 StatusOr<std::unique_ptr<HandModels>> HandModels::Create(const HandModelsOptions& o) {
   GPOS_RETURN_IF_ERROR(o.Validate());
   std::unique_ptr<HandModels> m(new HandModels());
   Impl& I = *m->impl_;
+  auto ends_with = [](const std::string& s, const std::string& e) {
+    return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+  };
+  I.backend = o.backend == "auto" ? (ends_with(o.landmarks_path, ".onnx") ? "opencv" : "torch") : o.backend;
+  if (I.backend == "torch") {
+    TorchHandNetsInfo info;
+    GPOS_ASSIGN_OR_RETURN(I.torch, LoadTorchHandNets(o.landmarks_path, o.landmarks_sha256, o.pose_path, o.pose_sha256,
+                                                     o.threads, &info));
+    I.size = info.input_size;
+    I.landmarks_file.path = o.landmarks_path;
+    I.landmarks_file.meta = info.landmarks_meta;
+    I.landmarks_file.sha256 = info.landmarks_sha256;
+    I.pose_file.path = o.pose_path;
+    I.pose_file.meta = info.pose_meta;
+    I.pose_file.sha256 = info.pose_sha256;
+    HeatmapCodecOptions co;
+    co.input_size_px = I.size;
+    co.heatmap_size = info.heatmap_size;
+    if (info.landmarks_meta.contains("codec"))
+      co.sigma_cells = info.landmarks_meta["codec"].value("sigma_cells", co.sigma_cells);
+    GPOS_ASSIGN_OR_RETURN(HeatmapCodec codec, HeatmapCodec::Create(co));
+    I.codec = std::make_unique<HeatmapCodec>(codec);
+    return m;
+  }
   GPOS_ASSIGN_OR_RETURN(I.landmarks_file,
                         stages::ReadOnnxModelFile(o.landmarks_path, {{{"crop", 4, 3}}, {{"heatmaps", 4, kNumHandKeypoints}}},
                                                   o.landmarks_sha256));
@@ -124,11 +154,15 @@ StatusOr<std::vector<HandEstimate>> HandModels::RunLandmarks(const std::vector<H
   for (const auto& h : hands) crops.push_back(h.crop);
   cv::Mat blob = cv::dnn::blobFromImages(crops, 1.0, cv::Size(), cv::Scalar(), /*swapRB=*/false, /*crop=*/false, CV_32F);
   cv::Mat heat;
-  try {
-    I.landmarks.setInput(blob, "crop");
-    heat = I.landmarks.forward("heatmaps").clone();
-  } catch (const cv::Exception& e) {
-    return InternalError(std::string("hand models: landmark network: ") + e.what());
+  if (I.torch) {
+    GPOS_RETURN_IF_ERROR(RunTorchLandmarks(*I.torch, blob, &heat));
+  } else {
+    try {
+      I.landmarks.setInput(blob, "crop");
+      heat = I.landmarks.forward("heatmaps").clone();
+    } catch (const cv::Exception& e) {
+      return InternalError(std::string("hand models: landmark network: ") + e.what());
+    }
   }
   GPOS_ASSIGN_OR_RETURN(std::vector<DecodedHand> d,
                         I.codec->DecodeBatch(heat.ptr<float>(), heat.total(), static_cast<int>(hands.size())));
@@ -150,12 +184,16 @@ StatusOr<std::vector<HandEstimate>> HandModels::Run(const std::vector<HandCropIn
   for (const auto& h : hands) crops.push_back(h.crop);
   cv::Mat blob = cv::dnn::blobFromImages(crops, 1.0, cv::Size(), cv::Scalar(), false, false, CV_32F);
   std::vector<cv::Mat> outs;
-  try {
-    I.pose.setInput(blob, "crop");
-    I.pose.setInput(I.last_heat, "heatmaps");
-    I.pose.forward(outs, std::vector<cv::String>{"pose_mm", "ok_logit", "hagrid_logits", "cam_t"});
-  } catch (const cv::Exception& e) {
-    return InternalError(std::string("hand models: pose network: ") + e.what());
+  if (I.torch) {
+    GPOS_RETURN_IF_ERROR(RunTorchPose(*I.torch, blob, I.last_heat, &outs));
+  } else {
+    try {
+      I.pose.setInput(blob, "crop");
+      I.pose.setInput(I.last_heat, "heatmaps");
+      I.pose.forward(outs, std::vector<cv::String>{"pose_mm", "ok_logit", "hagrid_logits", "cam_t"});
+    } catch (const cv::Exception& e) {
+      return InternalError(std::string("hand models: pose network: ") + e.what());
+    }
   }
   const float* pose = outs[0].ptr<float>();
   const float* ok = outs[1].ptr<float>();

@@ -2,6 +2,10 @@
 // crop, 2D landmark heatmaps, dual-modality 3D pose + gesture — on the exported ONNX models through
 // OpenCV DNN (no LibTorch on the real-time path).
 //
+// Backends: "opencv" runs the ONNX files on OpenCV DNN (the real-time path, the default); "torch"
+// runs the training checkpoints (.pt) on LibTorch (debugging, and the reference the ONNX path is
+// checked against); "auto" picks by the landmark file's extension. Both give the same HandEstimate.
+//
 // Models (gpos export of the trained checkpoints, docs/hands.md):
 //   landmarks.onnx  "crop" N x 3 x S x S (BGR 0..255)            -> "heatmaps" N x 21 x S/2 x S/2
 //   pose.onnx       "crop" + "heatmaps"                           -> "pose_mm" N x 21 x 3,
@@ -40,7 +44,8 @@ struct HandModelsOptions {
   std::string landmarks_path;             // landmarks.onnx
   std::string pose_path;                  // pose.onnx
   std::string landmarks_sha256, pose_sha256;  // "" = do not check
-  int threads = 1;                        // OpenCV DNN threads; 0 = leave as is
+  int threads = 1;                        // backend threads; 0 = leave as is
+  std::string backend = "auto";           // auto (by extension: .onnx -> opencv, else torch) | opencv | torch
   Status Validate() const;
 };
 
@@ -76,6 +81,7 @@ class HandModels {
   const Json& pose_meta() const;
   const std::string& landmarks_sha256() const;
   const std::string& pose_sha256() const;
+  const std::string& backend() const;  // "opencv" | "torch"
   // Every crop must be S x S CV_8UC3; an empty list gives an empty result.
   StatusOr<std::vector<HandEstimate>> Run(const std::vector<HandCropInput>& hands);
   // The landmark network alone (keypoints_crop_px / frame_px / confidence / ring centre filled).
