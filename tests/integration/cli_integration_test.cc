@@ -34,7 +34,9 @@ TEST(CliTest, HelpShowsEveryCommandWithExamples) {
   CliRun r = Gpos("--help");
   EXPECT_EQ(r.code, 0);
   for (const char* c : {"simulate", "record", "version", "demo", "Examples"}) EXPECT_THAT(r.out, HasSubstr(c));
-  for (const char* sub : {"simulate scenario", "simulate dataset", "simulate preview", "record", "demo"}) {
+  for (const char* sub : {"simulate scenario", "simulate dataset", "simulate preview", "record", "demo",
+                          "train detector", "train landmarks", "train pose", "train gesture", "eval detector",
+                          "eval hands", "export", "bench models"}) {
     CliRun h = Gpos(std::string(sub) + " --help");
     EXPECT_EQ(h.code, 0) << sub;
     EXPECT_THAT(h.out, HasSubstr("Example")) << sub;
@@ -43,6 +45,21 @@ TEST(CliTest, HelpShowsEveryCommandWithExamples) {
   EXPECT_THAT(d.out, HasSubstr("--lighting"));
   EXPECT_THAT(d.out, HasSubstr("=random"));  // defaults are shown
   EXPECT_THAT(d.out, HasSubstr("--camera-height"));
+}
+
+TEST(CliTest, HandCommandsNameBadInput) {
+  CliRun r = Gpos("train pose --data /nonexistent/hands --out /tmp/x.pt");
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("--landmarks"));
+  r = Gpos("train landmarks --data /nonexistent/hands --out /tmp/gpos_cli_lm.pt --quiet");
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("/nonexistent/hands"));
+  r = Gpos("eval hands --data /nonexistent/hands --models /nonexistent/models");
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("/nonexistent/models/landmarks.onnx"));
+  CliRun h = Gpos("train landmarks --help");
+  for (const char* o : {"--no-low-res-low-light", "--no-rotation", "--no-gloves", "--rotation-deg", "--input-size"})
+    EXPECT_THAT(h.out, HasSubstr(o));
 }
 
 TEST(CliTest, Version) {
