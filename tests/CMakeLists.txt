@@ -6,4 +6,4 @@ gpos_add_test(cli_integration_test SRCS integration/cli_integration_test.cc
   DEPS gpos_core LABELS integration TIMEOUT 600)
 add_dependencies(cli_integration_test gpos)
 gpos_add_test(shipped_models_test SRCS integration/shipped_models_test.cc
-  DEPS gpos_detector gpos_sim LABELS golden TIMEOUT 600)
+  DEPS gpos_detector gpos_train gpos_sim LABELS golden TIMEOUT 600)

@@ -36,7 +36,9 @@ Status RunBenchModels(const BenchArgs& a) {
   GPOS_ASSIGN_OR_RETURN(Json manifest, ReadJsonFile((fs::path(a.models) / "manifest.json").string()));
   if (a.iterations < 1) return InvalidArgumentError("--iterations must be >= 1");
   Json out = {{"models", Json::array()}, {"hardware_threads", std::thread::hardware_concurrency()}};
-  for (const Json& e : manifest.value("models", Json::array())) {
+  if (!manifest.contains("models") || !manifest["models"].is_array())
+    return InvalidArgumentError((fs::path(a.models) / "manifest.json").string() + ": no \"models\" list");
+  for (const Json& e : manifest["models"]) {
     if (e.value("task", "") != "detector") continue;  // the per-hand networks: below, together
     Json model = {{"name", e["name"]}, {"task", e["task"]}, {"runs", Json::array()}};
     for (const char* kind : {"onnx", "pt"}) {
@@ -74,7 +76,8 @@ Status RunBenchModels(const BenchArgs& a) {
   // K hands of a 640x480 frame cropped and batched through each network.
   const Json* lm = nullptr;
   const Json* pose = nullptr;
-  for (const Json& e : manifest.value("models", Json::array())) {
+  const Json& entries = manifest["models"];  // pointers below point into the manifest itself
+  for (const Json& e : entries) {
     if (e.value("task", "") == "landmarks") lm = &e;
     if (e.value("task", "") == "pose") pose = &e;
   }

@@ -29,9 +29,12 @@ std::string ManifestSha(const std::string& dir, const std::string& file) {
   const std::string path = (std::filesystem::path(dir) / "manifest.json").string();
   auto j = ReadJsonFile(path);
   if (!j.ok()) return "";
-  for (const Json& m : j->value("models", Json::array()))
-    for (const auto& [kind, f] : m.value("files", Json::object()).items())
+  const Json models = j->value("models", Json::array());  // named: a temporary's items() would dangle
+  for (const Json& m : models) {
+    const Json files = m.value("files", Json::object());
+    for (const auto& [kind, f] : files.items())
       if (f.value("path", "") == file) return f.value("sha256", "");
+  }
   return "";
 }
 

@@ -11,11 +11,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "gpos/core/checksum.h"
 #include "gpos/core/json.h"
 #include "gpos/sim/dataset.h"
 #include "gpos/stages/detector/hand_detector.h"
+#include "gpos/stages/hands/hand_models.h"
+#include "gpos/train/hand_eval.h"
 #include "gpos/testing/status_matchers.h"
 
 namespace gpos {
@@ -131,6 +134,82 @@ TEST(ShippedModelsTest, DetectorGivesTheRecordedOutputsOnBothBackends) {
     }
   }
   EXPECT_EQ(checked, 1);
+}
+
+// The hand models (landmarks -> pose + gesture) on crops of a twin hands set made here (seed 4243,
+// a seed no model was trained on): the recorded outputs on the first crops, and accuracy floors the
+// shipped models clear with margin (their held-out figures are in models/hands.md).
+TEST(ShippedModelsTest, HandModelsGiveTheRecordedOutputsAndClearTheirFloors) {
+  const Json manifest = Manifest();
+  const Json* lm = nullptr;
+  const Json* pose = nullptr;
+  for (const auto& e : manifest["models"]) {
+    if (e.value("task", "") == "landmarks") lm = &e;
+    if (e.value("task", "") == "pose") pose = &e;
+  }
+  ASSERT_TRUE(lm && pose) << "manifest.json must list the landmarks and pose models";
+  ::gpos::testing::TempDir tmp;
+  sim::DatasetOptions d;
+  d.task = sim::DatasetTask::kHands;
+  d.count = 240;
+  d.seed = 4243;
+  d.out = tmp.str() + "/hands";
+  d.quiet = true;
+  d.ok_fraction = 0.3;
+  GPOS_ASSERT_OK(sim::WriteDataset(d).status());
+
+  // Accuracy floors through the whole evaluation path (manifest checksums included).
+  train::EvalHandsOptions eo;
+  eo.data = d.out;
+  eo.models = ModelsDir().string();
+  eo.quiet = true;
+  GPOS_ASSERT_OK_AND_ASSIGN(Json m, train::EvaluateHands(eo));
+  EXPECT_EQ(m["n_crops"].get<int>(), 240);
+  EXPECT_GE(m["pck_0_2"].get<double>(), 0.80) << m.dump();
+  EXPECT_GE(m["pck_0_1"].get<double>(), 0.60) << m.dump();
+  EXPECT_LE(m["pa_mpjpe_mm"].get<double>(), 16.0) << m.dump();
+  EXPECT_GE(m["gesture_auc"].get<double>(), 0.95) << m.dump();
+
+  // Recorded outputs of the first crops.
+  hands::HandModelsOptions o;
+  o.landmarks_path = (ModelsDir() / (*lm)["files"]["onnx"]["path"].get<std::string>()).string();
+  o.landmarks_sha256 = (*lm)["files"]["onnx"]["sha256"].get<std::string>();
+  o.pose_path = (ModelsDir() / (*pose)["files"]["onnx"]["path"].get<std::string>()).string();
+  o.pose_sha256 = (*pose)["files"]["onnx"]["sha256"].get<std::string>();
+  GPOS_ASSERT_OK_AND_ASSIGN(auto models, hands::HandModels::Create(o));
+  std::vector<hands::HandCropInput> in;
+  for (int i = 0; i < 4; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "/crops/%06d.png", i);
+    cv::Mat c = cv::imread(d.out + name, cv::IMREAD_COLOR);
+    ASSERT_FALSE(c.empty());
+    cv::Mat r;
+    cv::resize(c, r, cv::Size(models->input_size(), models->input_size()), 0, 0, cv::INTER_AREA);
+    in.push_back({r, cv::Matx23d(1, 0, 0, 0, 1, 0)});
+  }
+  GPOS_ASSERT_OK_AND_ASSIGN(auto est, models->Run(in));
+  Json got = Json::array();
+  for (const auto& e : est) {
+    Json kp = Json::array();
+    for (const auto& p : e.keypoints_crop_px) kp.push_back({p.x(), p.y()});
+    got.push_back({{"keypoints_crop_px", kp}, {"ok_prob", e.ok_prob}, {"middle_tip_mm", {e.pose_aligned_mm[12].x(), e.pose_aligned_mm[12].y(), e.pose_aligned_mm[12].z()}}});
+  }
+  const fs::path golden_path = ModelsDir() / (*lm)["golden"].get<std::string>();
+  if (std::getenv("GPOS_UPDATE_MODEL_GOLDENS")) {
+    GPOS_ASSERT_OK(WriteJsonFile(golden_path.string(), Json{{"input", "twin hands seed 4243 crops 0-3, INTER_AREA to the input size"}, {"hands", got}}));
+    return;
+  }
+  GPOS_ASSERT_OK_AND_ASSIGN(Json golden, ReadJsonFile(golden_path.string()));
+  ASSERT_EQ(golden["hands"].size(), got.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    const Json& w = golden["hands"][i];
+    for (int k = 0; k < kNumHandKeypoints; ++k)
+      for (int c = 0; c < 2; ++c)
+        EXPECT_NEAR(got[i]["keypoints_crop_px"][k][c].get<double>(), w["keypoints_crop_px"][k][c].get<double>(), 0.05);
+    EXPECT_NEAR(got[i]["ok_prob"].get<double>(), w["ok_prob"].get<double>(), 1e-3);
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(got[i]["middle_tip_mm"][c].get<double>(), w["middle_tip_mm"][c].get<double>(), 0.05);
+  }
 }
 
 }  // namespace
