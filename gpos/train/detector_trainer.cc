@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "gpos/core/log.h"
+#include "gpos/train/train_util.h"
 #include "gpos/core/progress.h"
 #include "gpos/data/coco_wholebody.h"
 #include "gpos/data/twin.h"
@@ -26,14 +27,6 @@ namespace gpos::train {
 namespace {
 
 constexpr float kDecodeThresholdForMap = 0.05f;
-
-uint64_t Mix(uint64_t a, uint64_t b) {
-  uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull + (a << 6) + (a >> 2));
-  x ^= x >> 31;
-  x *= 0xBF58476D1CE4E5B9ull;
-  x ^= x >> 27;
-  return x;
-}
 
 struct LossParts {
   torch::Tensor total, heat, off, size, angle, assoc, giou;
@@ -185,19 +178,6 @@ StatusOr<DetectorMetrics> Validate(nn::DetectorNet& net, const LoadedSet& val,
   return EvaluateDetector(val.samples, dets);
 }
 
-class JsonlLog {
- public:
-  explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {}
-  bool ok() const { return static_cast<bool>(out_); }
-  void Write(const Json& j) {
-    out_ << j.dump() << "\n";
-    out_.flush();
-  }
-
- private:
-  std::ofstream out_;
-};
-
 }  // namespace
 
 StatusOr<std::vector<data::DetectionSample>> LoadDetectionSamples(const std::string& d) {
@@ -285,11 +265,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
         return InvalidArgumentError("--init " + o.init + ": net width " + std::to_string(init.net_options.width) +
                                     " stride " + std::to_string(init.net_options.stride) + ", training uses width " +
                                     std::to_string(nopt.width) + " stride " + std::to_string(nopt.stride));
-      torch::NoGradGuard no_grad;
-      auto src = init.net->named_parameters();
-      for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
-      auto src_b = init.net->named_buffers();
-      for (auto& b : net->named_buffers()) b.value().copy_(src_b[b.key()]);
+      CopyWeights(*init.net, *net);
       Log()->info("initialised from {} (sha256 {})", o.init, init.sha256);
     }
     if (!o.resume.empty()) {
@@ -355,7 +331,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     for (; epoch < o.epochs && !stop; ++epoch) {
       std::vector<int64_t> order(n);
       std::iota(order.begin(), order.end(), 0);
-      std::mt19937_64 order_rng(Mix(o.seed, 1000 + epoch));
+      std::mt19937_64 order_rng(MixSeed(o.seed, 1000 + epoch));
       std::shuffle(order.begin(), order.end(), order_rng);
       ProgressBar bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(o.epochs), steps_per_epoch, "step");
       double epoch_loss = 0;
@@ -368,7 +344,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
         for (int64_t k = 0; k < o.batch; ++k) {
           const int64_t idx = order[(s * o.batch + k) % n];
           if (o.augment) {
-            std::mt19937_64 rng(Mix(Mix(o.seed, epoch), idx));
+            std::mt19937_64 rng(MixSeed(MixSeed(o.seed, epoch), idx));
             items.push_back(Augment(train.prepared[idx], aug, rng));
           } else {
             items.push_back(train.prepared[idx]);

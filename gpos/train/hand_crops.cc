@@ -52,6 +52,12 @@ Vec3d AlignedToCamera(const cv::Matx23d& A, const Vec3d& v) {
   return {xy.x(), xy.y(), v.z()};
 }
 
+Vec2d CropToFrame(const cv::Matx23d& A, const Vec2d& p) {
+  cv::Matx23d inv;
+  cv::invertAffineTransform(A, inv);
+  return Apply(inv, p);
+}
+
 StatusOr<std::vector<data::HandSample>> LoadHandSamples(const std::string& spec) {
   const std::string hanco = "hanco:", hagrid = "hagrid:";
   if (spec.rfind(hanco, 0) == 0) {

@@ -62,6 +62,9 @@ Eigen::Matrix2d CropRotation(const cv::Matx23d& A);
 Vec3d CameraToAligned(const cv::Matx23d& frame_to_crop, const Vec3d& v);
 Vec3d AlignedToCamera(const cv::Matx23d& frame_to_crop, const Vec3d& v);
 
+// Crop px -> source-frame px through the inverse of frame_to_crop.
+Vec2d CropToFrame(const cv::Matx23d& frame_to_crop, const Vec2d& p_crop);
+
 StatusOr<std::vector<data::HandSample>> LoadHandSamples(const std::string& spec);
 
 // One sample -> one crop of side `size` px. Errors name the sample and its image.

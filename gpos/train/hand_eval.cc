@@ -18,12 +18,6 @@ namespace gpos::train {
 
 namespace {
 
-Vec2d ToFrame(const cv::Matx23d& A, const Vec2d& p) {
-  cv::Matx23d inv;
-  cv::invertAffineTransform(A, inv);
-  return {inv(0, 0) * p.x() + inv(0, 1) * p.y() + inv(0, 2), inv(1, 0) * p.x() + inv(1, 1) * p.y() + inv(1, 2)};
-}
-
 // The manifest's sha256 of models/<file>, "" when there is no manifest entry.
 std::string ManifestSha(const std::string& dir, const std::string& file) {
   const std::string path = (std::filesystem::path(dir) / "manifest.json").string();
@@ -115,7 +109,7 @@ StatusOr<Json> EvaluateHands(const EvalHandsOptions& o) {
     eval::Keypoints2dInstance in;
     for (int k = 0; k < kNumHandKeypoints; ++k) {
       in.pred_px.push_back(est[i].keypoints_frame_px[k]);
-      in.gt_px.push_back(ToFrame(it.frame_to_crop, it.keypoints[k]));
+      in.gt_px.push_back(CropToFrame(it.frame_to_crop, it.keypoints[k]));
       in.gt_visible.push_back(it.weight[k]);
     }
     in.gt_box_px = it.frame_box;

@@ -13,6 +13,7 @@
 #include <random>
 
 #include "gpos/core/log.h"
+#include "gpos/train/train_util.h"
 #include "gpos/core/progress.h"
 #include "gpos/eval/classification.h"
 #include "gpos/eval/keypoints2d.h"
@@ -30,27 +31,6 @@ namespace gpos::train {
 namespace {
 
 constexpr const char* kGestureMlpFormat = "gpos-gesture-mlp";
-
-uint64_t Mix(uint64_t a, uint64_t b) {
-  uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull + (a << 6) + (a >> 2));
-  x ^= x >> 31;
-  x *= 0xBF58476D1CE4E5B9ull;
-  x ^= x >> 27;
-  return x;
-}
-
-class JsonlLog {
- public:
-  explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {}
-  bool ok() const { return static_cast<bool>(out_); }
-  void Write(const Json& j) {
-    out_ << j.dump() << "\n";
-    out_.flush();
-  }
-
- private:
-  std::ofstream out_;
-};
 
 // An augmented copy of a training crop (image, mask, keypoints, 3D targets move together).
 StatusOr<HandTrainItem> Augmented(const HandTrainItem& src, const HandAugmentOptions& aug, std::mt19937_64& rng) {
@@ -153,12 +133,6 @@ torch::Tensor PredictHeat(FrozenLandmarks& lm, const torch::Tensor& images) {
 StatusOr<std::vector<hands::DecodedHand>> DecodeHeat(const torch::Tensor& heat, const hands::HeatmapCodec& codec) {
   torch::Tensor c = heat.contiguous();
   return codec.DecodeBatch(c.data_ptr<float>(), static_cast<size_t>(c.numel()), static_cast<int>(c.size(0)));
-}
-
-Vec2d ToFrame(const cv::Matx23d& frame_to_crop, const Vec2d& p) {
-  cv::Matx23d inv;
-  cv::invertAffineTransform(frame_to_crop, inv);
-  return {inv(0, 0) * p.x() + inv(0, 1) * p.y() + inv(0, 2), inv(1, 0) * p.x() + inv(1, 1) * p.y() + inv(1, 2)};
 }
 
 }  // namespace
@@ -274,11 +248,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         if (init.net_options.ToJson() != lo.ToJson())
           return InvalidArgumentError("--init " + o.init + ": its net options " + init.net_options.ToJson().dump() +
                                       " differ from this run's " + lo.ToJson().dump());
-        torch::NoGradGuard g;
-        auto src = init.net->named_parameters();
-        for (auto& p : lnet->named_parameters()) p.value().copy_(src[p.key()]);
-        auto srcb = init.net->named_buffers();
-        for (auto& b : lnet->named_buffers()) b.value().copy_(srcb[b.key()]);
+        CopyWeights(*init.net, *lnet);
         init_sha = init.sha256;
       }
       nn::ToChannelsLast(*lnet);  // plain convolutions: ~10x faster training on this CPU (nn/landmark_net.h)
@@ -293,11 +263,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         pnet = nn::PoseNet(po);
         if (!o.init.empty()) {
           GPOS_ASSIGN_OR_RETURN(nn::LoadedPoseNet init, nn::LoadPoseCheckpoint(o.init));
-          torch::NoGradGuard g;
-          auto src = init.net->named_parameters();
-          for (auto& p : pnet->named_parameters()) p.value().copy_(src[p.key()]);
-          auto srcb = init.net->named_buffers();
-          for (auto& b : pnet->named_buffers()) b.value().copy_(srcb[b.key()]);
+          CopyWeights(*init.net, *pnet);
           init_sha = init.sha256;
         }
         pnet->train();
@@ -455,8 +421,8 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
           for (size_t k = 0; k < items.size(); ++k) {
             eval::Keypoints2dInstance in;
             for (int j = 0; j < kNumHandKeypoints; ++j) {
-              in.pred_px.push_back(ToFrame(items[k]->frame_to_crop, d[k].points_px[j]));
-              in.gt_px.push_back(ToFrame(items[k]->frame_to_crop, items[k]->keypoints[j]));
+              in.pred_px.push_back(CropToFrame(items[k]->frame_to_crop, d[k].points_px[j]));
+              in.gt_px.push_back(CropToFrame(items[k]->frame_to_crop, items[k]->keypoints[j]));
               in.gt_visible.push_back(items[k]->weight[j]);
             }
             in.gt_box_px = items[k]->frame_box;
@@ -620,7 +586,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
     for (int epoch = 0; epoch < o.epochs && !stop; ++epoch) {
       std::vector<int64_t> order(n);
       std::iota(order.begin(), order.end(), 0);
-      std::mt19937_64 order_rng(Mix(o.seed, 1000 + epoch));
+      std::mt19937_64 order_rng(MixSeed(o.seed, 1000 + epoch));
       std::shuffle(order.begin(), order.end(), order_rng);
       std::unique_ptr<ProgressBar> bar;
       if (!o.quiet)
@@ -635,7 +601,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         for (int64_t k = 0; k < o.batch; ++k) {
           const int64_t idx = order[(s * o.batch + k) % n];
           if (o.augment) {
-            std::mt19937_64 rng(Mix(Mix(o.seed, epoch), idx));
+            std::mt19937_64 rng(MixSeed(MixSeed(o.seed, epoch), idx));
             GPOS_ASSIGN_OR_RETURN(HandTrainItem a, Augmented(train[idx], o.augmentation, rng));
             aug.push_back(std::move(a));
           } else {

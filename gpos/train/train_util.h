@@ -1,0 +1,36 @@
+// gpos/train/train_util.h: what every training loop shares — the seed mixer behind reproducible
+// data order and augmentation, the JSON-lines training log, and copying weights between two
+// networks of the same architecture (fine-tuning from --init).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <fstream>
+#include <string>
+
+#include "gpos/core/json.h"
+
+namespace gpos::train {
+
+// A 64-bit mix of two values (splitmix-style): per-(seed, epoch, index) RNG seeds.
+uint64_t MixSeed(uint64_t a, uint64_t b);
+
+// Appends one JSON object per line and flushes it, so a killed run keeps its log.
+class JsonlLog {
+ public:
+  explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {}
+  bool ok() const { return static_cast<bool>(out_); }
+  void Write(const Json& j) {
+    out_ << j.dump() << "\n";
+    out_.flush();
+  }
+
+ private:
+  std::ofstream out_;
+};
+
+// Copies every parameter and buffer of `src` into the same-named one of `dst` (same architecture).
+void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst);
+
+}  // namespace gpos::train
