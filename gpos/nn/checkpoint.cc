@@ -36,6 +36,15 @@ Status SaveModuleCheckpoint(const std::string& path, torch::nn::Module& net, Jso
   return OkStatus();
 }
 
+Status BuildNet(const std::function<void()>& build, const std::string& what, const std::string& path) {
+  try {
+    build();
+  } catch (...) {
+    return StatusFromTorchException(StatusCode::kInvalidArgument).WithContext(what + " " + path);
+  }
+  return OkStatus();
+}
+
 StatusOr<CheckpointMeta> ReadCheckpointMeta(const std::string& path, const std::string& format, int version,
                                             const std::string& what, const std::string& expected_sha256) {
   std::error_code ec;

@@ -1,13 +1,13 @@
 // gpos/nn/detector_net.cc: detector network and checkpoints (see the header).
 #include "gpos/nn/detector_net.h"
 
-#include "gpos/core/checksum.h"
-
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <vector>
+
+#include "gpos/core/checksum.h"
+#include "gpos/nn/checkpoint.h"
 
 namespace gpos::nn {
 
@@ -122,96 +122,21 @@ void ToChannelsLast(torch::nn::Module& m) {
 
 Status SaveDetectorCheckpoint(const std::string& path, DetectorNet& net, Json meta,
                               torch::optim::Optimizer* optimizer) {
-  try {
-    meta["format"] = kCheckpointFormat;
-    meta["version"] = kCheckpointVersion;
-    meta["net"] = net->options().ToJson();
-    torch::serialize::OutputArchive ar;
-    torch::serialize::OutputArchive model_ar;
-    net->save(model_ar);
-    ar.write("model", model_ar);
-    if (optimizer) {
-      torch::serialize::OutputArchive opt_ar;
-      optimizer->save(opt_ar);
-      ar.write("optimizer", opt_ar);
-    }
-    ar.write("meta", c10::IValue(meta.dump()));
-    const std::string tmp = path + ".partial";
-    ar.save_to(tmp);
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) return InternalError(path + ": cannot rename from " + tmp + ": " + ec.message());
-    return OkStatus();
-  } catch (...) {
-    return StatusFromTorchException().WithContext("saving detector checkpoint " + path);
-  }
+  meta["net"] = net->options().ToJson();
+  return SaveModuleCheckpoint(path, *net, std::move(meta), kCheckpointFormat, kCheckpointVersion, optimizer,
+                              "detector model");
 }
 
 StatusOr<LoadedDetector> LoadDetectorCheckpoint(const std::string& path,
                                                 const std::string& expected_sha256) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    return NotFoundError("detector model " + path + ": no such file");
-  LoadedDetector out;
-  GPOS_ASSIGN_OR_RETURN(out.sha256, Sha256File(path));
-  if (!expected_sha256.empty() && out.sha256 != expected_sha256)
-    return DataLossError("detector model " + path + ": sha256 " + out.sha256 + ", expected " +
-                         expected_sha256);
-  try {
-    torch::serialize::InputArchive ar;
-    ar.load_from(path);
-    c10::IValue meta_v;
-    if (!ar.try_read("meta", meta_v) || !meta_v.isString())
-      return InvalidArgumentError("detector model " + path + ": no meta string (not a gpos detector checkpoint)");
-    out.meta = Json::parse(meta_v.toStringRef(), nullptr, false);
-    if (out.meta.is_discarded() || !out.meta.is_object())
-      return InvalidArgumentError("detector model " + path + ": meta is not a JSON object");
-    if (out.meta.value("format", std::string()) != kCheckpointFormat)
-      return InvalidArgumentError("detector model " + path + ": meta.format must be gpos-detector");
-    if (out.meta.value("version", -1) != kCheckpointVersion)
-      return InvalidArgumentError("detector model " + path + ": meta.version must be " +
-                                  std::to_string(kCheckpointVersion));
-    auto net_opts = DetectorNetOptions::FromJson(out.meta.value("net", Json()));
-    if (!net_opts.ok()) return net_opts.status().WithContext("detector model " + path);
-    out.net_options = *net_opts;
-    out.net = DetectorNet(out.net_options);
-    torch::serialize::InputArchive model_ar;
-    if (!ar.try_read("model", model_ar))
-      return InvalidArgumentError("detector model " + path + ": no model weights");
-    out.net->load(model_ar);
-    out.net->eval();
-  } catch (...) {
-    return StatusFromTorchException(StatusCode::kInvalidArgument)
-        .WithContext("detector model " + path + ": not a readable checkpoint");
-  }
-  return out;
+  return LoadTypedCheckpoint<LoadedDetector>(path, kCheckpointFormat, kCheckpointVersion, "detector model",
+                                             expected_sha256);
 }
 
 StatusOr<Json> LoadDetectorTrainingState(const std::string& path, DetectorNet& net,
                                          torch::optim::Optimizer& optimizer) {
-  GPOS_ASSIGN_OR_RETURN(LoadedDetector loaded, LoadDetectorCheckpoint(path));
-  if (loaded.net_options.stride != net->options().stride)
-    return InvalidArgumentError("checkpoint " + path + ": net stride " + std::to_string(loaded.net_options.stride) +
-                                ", training uses " + std::to_string(net->options().stride));
-  if (loaded.net_options.width != net->options().width)
-    return InvalidArgumentError("checkpoint " + path + ": net width " +
-                                std::to_string(loaded.net_options.width) + ", training uses " +
-                                std::to_string(net->options().width));
-  try {
-    torch::serialize::InputArchive ar;
-    ar.load_from(path);
-    torch::serialize::InputArchive model_ar;
-    ar.read("model", model_ar);
-    net->load(model_ar);
-    torch::serialize::InputArchive opt_ar;
-    if (!ar.try_read("optimizer", opt_ar))
-      return InvalidArgumentError("checkpoint " + path +
-                                  ": no optimizer state (a shipped model cannot be resumed)");
-    optimizer.load(opt_ar);
-  } catch (...) {
-    return StatusFromTorchException(StatusCode::kInvalidArgument).WithContext("resuming from " + path);
-  }
-  return loaded.meta;
+  return LoadTypedTrainingState<DetectorNetOptions>(path, net, optimizer, kCheckpointFormat, kCheckpointVersion,
+                                                    "detector model");
 }
 
 }  // namespace gpos::nn

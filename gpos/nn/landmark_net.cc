@@ -233,35 +233,13 @@ Status SaveLandmarkCheckpoint(const std::string& path, LandmarkNet& net, Json me
 }
 
 StatusOr<LoadedLandmarkNet> LoadLandmarkCheckpoint(const std::string& path, const std::string& expected_sha256) {
-  const std::string what = "landmark model";
-  GPOS_ASSIGN_OR_RETURN(CheckpointMeta cm,
-                        ReadCheckpointMeta(path, kLandmarkFormat, kLandmarkVersion, what, expected_sha256));
-  LoadedLandmarkNet out;
-  out.meta = std::move(cm.meta);
-  out.sha256 = std::move(cm.sha256);
-  auto opts = LandmarkNetOptions::FromJson(out.meta.value("net", Json()));
-  if (!opts.ok()) return opts.status().WithContext(what + " " + path + ": meta.net");
-  out.net_options = *opts;
-  try {
-    out.net = LandmarkNet(out.net_options);
-  } catch (...) {
-    return StatusFromTorchException(StatusCode::kInvalidArgument).WithContext(what + " " + path);
-  }
-  GPOS_RETURN_IF_ERROR(LoadModuleWeights(path, *out.net, nullptr, what));
-  out.net->eval();
-  return out;
+  return LoadTypedCheckpoint<LoadedLandmarkNet>(path, kLandmarkFormat, kLandmarkVersion, "landmark model", expected_sha256);
 }
 
 StatusOr<Json> LoadLandmarkTrainingState(const std::string& path, LandmarkNet& net,
                                          torch::optim::Optimizer& optimizer) {
-  const std::string what = "landmark model";
-  GPOS_ASSIGN_OR_RETURN(CheckpointMeta cm, ReadCheckpointMeta(path, kLandmarkFormat, kLandmarkVersion, what));
-  GPOS_ASSIGN_OR_RETURN(LandmarkNetOptions opts, LandmarkNetOptions::FromJson(cm.meta.value("net", Json())));
-  if (opts.ToJson() != net->options().ToJson())
-    return InvalidArgumentError("checkpoint " + path + ": net " + opts.ToJson().dump() + ", training uses " +
-                                net->options().ToJson().dump());
-  GPOS_RETURN_IF_ERROR(LoadModuleWeights(path, *net, &optimizer, what));
-  return cm.meta;
+  return LoadTypedTrainingState<LandmarkNetOptions>(path, net, optimizer, kLandmarkFormat, kLandmarkVersion,
+                                                    "landmark model");
 }
 
 StatusOr<std::string> ExportLandmarkOnnx(const LoadedLandmarkNet& model) {

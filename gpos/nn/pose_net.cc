@@ -228,33 +228,11 @@ Status SavePoseCheckpoint(const std::string& path, PoseNet& net, Json meta, torc
 }
 
 StatusOr<LoadedPoseNet> LoadPoseCheckpoint(const std::string& path, const std::string& expected_sha256) {
-  const std::string what = "pose model";
-  GPOS_ASSIGN_OR_RETURN(CheckpointMeta cm, ReadCheckpointMeta(path, kPoseFormat, kPoseVersion, what, expected_sha256));
-  LoadedPoseNet out;
-  out.meta = std::move(cm.meta);
-  out.sha256 = std::move(cm.sha256);
-  auto opts = PoseNetOptions::FromJson(out.meta.value("net", Json()));
-  if (!opts.ok()) return opts.status().WithContext(what + " " + path + ": meta.net");
-  out.net_options = *opts;
-  try {
-    out.net = PoseNet(out.net_options);
-  } catch (...) {
-    return StatusFromTorchException(StatusCode::kInvalidArgument).WithContext(what + " " + path);
-  }
-  GPOS_RETURN_IF_ERROR(LoadModuleWeights(path, *out.net, nullptr, what));
-  out.net->eval();
-  return out;
+  return LoadTypedCheckpoint<LoadedPoseNet>(path, kPoseFormat, kPoseVersion, "pose model", expected_sha256);
 }
 
 StatusOr<Json> LoadPoseTrainingState(const std::string& path, PoseNet& net, torch::optim::Optimizer& optimizer) {
-  const std::string what = "pose model";
-  GPOS_ASSIGN_OR_RETURN(CheckpointMeta cm, ReadCheckpointMeta(path, kPoseFormat, kPoseVersion, what));
-  GPOS_ASSIGN_OR_RETURN(PoseNetOptions opts, PoseNetOptions::FromJson(cm.meta.value("net", Json())));
-  if (opts.ToJson() != net->options().ToJson())
-    return InvalidArgumentError("checkpoint " + path + ": net " + opts.ToJson().dump() + ", training uses " +
-                                net->options().ToJson().dump());
-  GPOS_RETURN_IF_ERROR(LoadModuleWeights(path, *net, &optimizer, what));
-  return cm.meta;
+  return LoadTypedTrainingState<PoseNetOptions>(path, net, optimizer, kPoseFormat, kPoseVersion, "pose model");
 }
 
 StatusOr<std::string> ExportPoseOnnx(const LoadedPoseNet& model) {

@@ -286,13 +286,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
 
     const int64_t n = static_cast<int64_t>(train.prepared.size());
     const int64_t steps_per_epoch = std::max<int64_t>(1, n / o.batch);
-    const int64_t total_steps = steps_per_epoch * o.epochs;
-    const int64_t warmup = std::max<int64_t>(1, static_cast<int64_t>(o.warmup_frac * total_steps));
-    auto lr_at = [&](int64_t s) {
-      if (s < warmup) return o.lr * (0.1 + 0.9 * static_cast<double>(s) / warmup);
-      const double t = static_cast<double>(s - warmup) / std::max<int64_t>(1, total_steps - warmup);
-      return o.lr * (0.02 + 0.98 * 0.5 * (1 + std::cos(3.14159265358979 * std::min(1.0, t))));
-    };
+    const WarmupCosineSchedule schedule = WarmupCosineSchedule::Make(o.lr, steps_per_epoch * o.epochs, o.warmup_frac);
     const std::string log_path = o.log_path.empty() ? o.out + ".log.jsonl" : o.log_path;
     {
       std::error_code ec;
@@ -351,7 +345,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
           }
         }
         Batch b = MakeBatch(items, codec);
-        const double lr = lr_at(step);
+        const double lr = schedule.At(step);
         for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
         opt.zero_grad();
         torch::Tensor out = net->forward(b.images);

@@ -263,6 +263,9 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         pnet = nn::PoseNet(po);
         if (!o.init.empty()) {
           GPOS_ASSIGN_OR_RETURN(nn::LoadedPoseNet init, nn::LoadPoseCheckpoint(o.init));
+          if (init.net_options.ToJson() != po.ToJson())
+            return InvalidArgumentError("--init " + o.init + ": its net options " + init.net_options.ToJson().dump() +
+                                        " differ from this run's " + po.ToJson().dump());
           CopyWeights(*init.net, *pnet);
           init_sha = init.sha256;
         }
@@ -528,13 +531,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
     // ---- loop ----
     const int64_t n = static_cast<int64_t>(train.size());
     const int64_t steps_per_epoch = std::max<int64_t>(1, n / o.batch);
-    const int64_t total_steps = steps_per_epoch * o.epochs;
-    const int64_t warmup = std::max<int64_t>(1, static_cast<int64_t>(o.warmup_frac * total_steps));
-    auto lr_at = [&](int64_t s) {
-      if (s < warmup) return o.lr * (0.1 + 0.9 * static_cast<double>(s) / warmup);
-      const double t = static_cast<double>(s - warmup) / std::max<int64_t>(1, total_steps - warmup);
-      return o.lr * (0.02 + 0.98 * 0.5 * (1 + std::cos(3.14159265358979 * std::min(1.0, t))));
-    };
+    const WarmupCosineSchedule schedule = WarmupCosineSchedule::Make(o.lr, steps_per_epoch * o.epochs, o.warmup_frac);
     {
       std::error_code ec;
       const auto parent = std::filesystem::path(o.out).parent_path();
@@ -609,7 +606,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
           }
         }
         for (const auto& a : aug) items.push_back(&a);
-        const double lr = lr_at(step);
+        const double lr = schedule.At(step);
         for (auto& g : optim.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
         optim.zero_grad();
         GPOS_ASSIGN_OR_RETURN(StepOut r, step_loss(items));

@@ -1,6 +1,9 @@
 // gpos/train/train_util.cc: see the header.
 #include "gpos/train/train_util.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace gpos::train {
 
 uint64_t MixSeed(uint64_t a, uint64_t b) {
@@ -9,6 +12,20 @@ uint64_t MixSeed(uint64_t a, uint64_t b) {
   x *= 0xBF58476D1CE4E5B9ull;
   x ^= x >> 27;
   return x;
+}
+
+WarmupCosineSchedule WarmupCosineSchedule::Make(double peak, int64_t total_steps, double warmup_frac) {
+  WarmupCosineSchedule s;
+  s.peak = peak;
+  s.total = total_steps;
+  s.warmup = std::max<int64_t>(1, static_cast<int64_t>(warmup_frac * total_steps));
+  return s;
+}
+
+double WarmupCosineSchedule::At(int64_t step) const {
+  if (step < warmup) return peak * (0.1 + 0.9 * static_cast<double>(step) / warmup);
+  const double t = static_cast<double>(step - warmup) / std::max<int64_t>(1, total - warmup);
+  return peak * (0.02 + 0.98 * 0.5 * (1 + std::cos(3.14159265358979 * std::min(1.0, t))));
 }
 
 void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst) {

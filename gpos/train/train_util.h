@@ -30,6 +30,16 @@ class JsonlLog {
   std::ofstream out_;
 };
 
+// The learning rate of every trainer: linear warm-up from 0.1 x peak over `warmup` steps, then
+// cosine decay to 0.02 x peak at `total` steps.
+struct WarmupCosineSchedule {
+  double peak = 1e-3;
+  int64_t warmup = 1, total = 1;
+  // warmup = max(1, warmup_frac * total).
+  static WarmupCosineSchedule Make(double peak, int64_t total_steps, double warmup_frac);
+  double At(int64_t step) const;
+};
+
 // Copies every parameter and buffer of `src` into the same-named one of `dst` (same architecture).
 void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst);
 
