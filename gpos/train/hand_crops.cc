@@ -35,23 +35,6 @@ cv::Matx23d Compose(const cv::Matx23d& B, const cv::Matx23d& A) {
 
 }  // namespace
 
-Eigen::Matrix2d CropRotation(const cv::Matx23d& A) {
-  const double s = std::max(1e-12, AffineScale(A));
-  Eigen::Matrix2d R;
-  R << A(0, 0) / s, A(0, 1) / s, A(1, 0) / s, A(1, 1) / s;
-  return R;
-}
-
-Vec3d CameraToAligned(const cv::Matx23d& A, const Vec3d& v) {
-  const Eigen::Vector2d xy = CropRotation(A) * v.head<2>();
-  return {xy.x(), xy.y(), v.z()};
-}
-
-Vec3d AlignedToCamera(const cv::Matx23d& A, const Vec3d& v) {
-  const Eigen::Vector2d xy = CropRotation(A).transpose() * v.head<2>();
-  return {xy.x(), xy.y(), v.z()};
-}
-
 Vec2d CropToFrame(const cv::Matx23d& A, const Vec2d& p) {
   cv::Matx23d inv;
   cv::invertAffineTransform(A, inv);

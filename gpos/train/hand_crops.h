@@ -56,11 +56,10 @@ struct HandTrainItem {
   std::string gesture;
 };
 
-// The crop's in-plane rotation: the 2x2 part of `A` with its scale divided out.
-Eigen::Matrix2d CropRotation(const cv::Matx23d& A);
-// Camera-frame vector -> aligned frame (rotate x, y by CropRotation), and back.
-Vec3d CameraToAligned(const cv::Matx23d& frame_to_crop, const Vec3d& v);
-Vec3d AlignedToCamera(const cv::Matx23d& frame_to_crop, const Vec3d& v);
+// The aligned frame of the 3D targets is the runtime's (stages/hands/hand_models.h).
+using hands::AlignedToCamera;
+using hands::CameraToAligned;
+using hands::CropRotation;
 
 // Crop px -> source-frame px through the inverse of frame_to_crop.
 Vec2d CropToFrame(const cv::Matx23d& frame_to_crop, const Vec2d& p_crop);

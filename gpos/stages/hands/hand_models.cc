@@ -39,6 +39,23 @@ HandCropInput CropHand(const cv::Mat& bgr, const Box2d& box, double angle_deg, i
   return in;
 }
 
+Eigen::Matrix2d CropRotation(const cv::Matx23d& A) {
+  const double s = std::max(1e-12, std::sqrt(std::abs(A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0))));
+  Eigen::Matrix2d R;
+  R << A(0, 0) / s, A(0, 1) / s, A(1, 0) / s, A(1, 1) / s;
+  return R;
+}
+
+Vec3d CameraToAligned(const cv::Matx23d& A, const Vec3d& v) {
+  const Eigen::Vector2d xy = CropRotation(A) * v.head<2>();
+  return {xy.x(), xy.y(), v.z()};
+}
+
+Vec3d AlignedToCamera(const cv::Matx23d& A, const Vec3d& v) {
+  const Eigen::Vector2d xy = CropRotation(A).transpose() * v.head<2>();
+  return {xy.x(), xy.y(), v.z()};
+}
+
 HandModels::HandModels() : impl_(std::make_unique<Impl>()) {}
 HandModels::~HandModels() = default;
 int HandModels::input_size() const { return impl_->size; }
@@ -136,13 +153,6 @@ Status CheckCrops(const std::vector<HandCropInput>& hands, int size) {
   return OkStatus();
 }
 
-Eigen::Matrix2d Rotation(const cv::Matx23d& A) {
-  const double s = std::sqrt(std::max(1e-24, std::abs(A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0))));
-  Eigen::Matrix2d R;
-  R << A(0, 0) / s, A(0, 1) / s, A(1, 0) / s, A(1, 1) / s;
-  return R;
-}
-
 }  // namespace
 
 StatusOr<std::vector<HandEstimate>> HandModels::RunLandmarks(const std::vector<HandCropInput>& hands) {
@@ -201,12 +211,10 @@ StatusOr<std::vector<HandEstimate>> HandModels::Run(const std::vector<HandCropIn
   const float* cam = outs[3].ptr<float>();
   for (size_t i = 0; i < hands.size(); ++i) {
     HandEstimate& e = out[i];
-    const Eigen::Matrix2d Rt = Rotation(hands[i].frame_to_crop).transpose();
     for (int k = 0; k < kNumHandKeypoints; ++k) {
       const float* p = pose + (i * kNumHandKeypoints + k) * 3;
       e.pose_aligned_mm[k] = Vec3d(p[0], p[1], p[2]);
-      const Eigen::Vector2d xy = Rt * e.pose_aligned_mm[k].head<2>();
-      e.pose_camera_mm[k] = Vec3d(xy.x(), xy.y(), p[2]);
+      e.pose_camera_mm[k] = AlignedToCamera(hands[i].frame_to_crop, e.pose_aligned_mm[k]);
     }
     e.ok_prob = 1.0 / (1.0 + std::exp(-static_cast<double>(ok[i])));
     const float* h = hag + i * kNumHagridClasses;

@@ -59,6 +59,13 @@ struct HandCropInput {
 // WarpAffineCorner (core/frame.h), border black as in training.
 HandCropInput CropHand(const cv::Mat& bgr, const Box2d& box, double angle_deg, int size);
 
+// The crop's in-plane rotation: the 2x2 part of frame_to_crop with its scale divided out. The 3D
+// pose is predicted in the aligned frame (x, y rotated by it; docs/hands.md); these map a
+// camera-frame vector into it and back.
+Eigen::Matrix2d CropRotation(const cv::Matx23d& frame_to_crop);
+Vec3d CameraToAligned(const cv::Matx23d& frame_to_crop, const Vec3d& v);
+Vec3d AlignedToCamera(const cv::Matx23d& frame_to_crop, const Vec3d& v);
+
 struct HandEstimate {
   HandKeypoints2d keypoints_crop_px{};
   HandKeypoints2d keypoints_frame_px{};
