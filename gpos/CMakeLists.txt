@@ -11,4 +11,7 @@ add_subdirectory(stages/common)
 add_subdirectory(stages/detector)
 # 2D hand landmarks: heatmap codec (torch-free).
 add_subdirectory(stages/hands)
+# Runtime pieces (depth at the ring, scanner mapping, tracker, latest-frame slot) and the duty cycle.
+add_subdirectory(pipeline)
+add_subdirectory(workflow)
 add_subdirectory(train)

@@ -7,3 +7,5 @@ gpos_add_test(cli_integration_test SRCS integration/cli_integration_test.cc
 add_dependencies(cli_integration_test gpos)
 gpos_add_test(shipped_models_test SRCS integration/shipped_models_test.cc
   DEPS gpos_detector gpos_train gpos_sim LABELS golden TIMEOUT 600)
+gpos_add_test(pipeline_integration_test SRCS integration/pipeline_integration_test.cc
+  DEPS gpos_pipeline gpos_sim gpos_data gpos_io LABELS integration TIMEOUT 900)

@@ -6,3 +6,5 @@ target_compile_definitions(gpos PRIVATE GPOS_VERSION="${PROJECT_VERSION}" GPOS_G
 gpos_apply_common(gpos)
 # Detector commands: gpos train detector, gpos eval detector.
 target_link_libraries(gpos PRIVATE gpos_train gpos_detector)
+# The runtime pipeline: gpos run, gpos eval benchmark, gpos bench pipeline.
+target_link_libraries(gpos PRIVATE gpos_pipeline gpos_workflow)

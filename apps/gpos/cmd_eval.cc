@@ -1,6 +1,8 @@
 // apps/gpos/cmd_eval.cc: `gpos eval detector` — the detector's metrics on a twin detect set
 // (definitions in docs/detector.md and gpos/train/detector_metrics.h).
 #include <chrono>
+#include <fstream>
+#include <map>
 #include <iostream>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -10,6 +12,8 @@
 #include "gpos/core/json.h"
 #include "gpos/core/progress.h"
 #include "gpos/data/twin.h"
+#include "gpos/eval/benchmark_metrics.h"
+#include "gpos/pipeline/benchmark_eval.h"
 #include "gpos/stages/detector/draw.h"
 #include "gpos/stages/detector/hand_detector.h"
 #include "gpos/train/detector_metrics.h"
@@ -92,6 +96,24 @@ Status RunEvalDetector(const EvalArgs& a) {
   return OkStatus();
 }
 
+struct BenchmarkArgs {
+  pipeline::BenchmarkEvalOptions e;
+  std::string json, roc;
+};
+
+Status RunEvalBenchmark(const BenchmarkArgs& a) {
+  GPOS_ASSIGN_OR_RETURN(pipeline::BenchmarkEvalResult r, pipeline::EvaluateBenchmark(a.e));
+  std::cout << r.summary.dump(2) << "\n";
+  if (!a.json.empty()) GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, r.summary));
+  if (!a.roc.empty()) {
+    if (!r.metrics.roc) return FailedPreconditionError("eval benchmark: --roc needs both okay and non-okay frames");
+    GPOS_RETURN_IF_ERROR(eval::WriteRocPng(a.roc, *r.metrics.roc, "OK gesture, image level: " + a.e.data,
+                                           a.e.pipeline.ok_threshold));
+    std::cerr << "wrote " << a.roc << "\n";
+  }
+  return OkStatus();
+}
+
 }  // namespace
 
 void AddEvalCommand(CLI::App& app) {
@@ -149,6 +171,32 @@ void AddEvalCommand(CLI::App& app) {
       "Examples:\n"
       "  gpos eval hands --data data/hands_held_dark --models models --json runs/eval_hands_dark.json\n"
       "  gpos eval hands --data data/hands_held_gloves --models models --draw docs/images/hands_gloves.png");
+  auto* bc = ev->add_subcommand("benchmark", "The paper's Table 1 metrics of the whole runtime pipeline on a benchmark "
+                                             "folder: Det, TP, TN, RMSE px, AUC, FPS, target error in scanner mm");
+  static BenchmarkArgs b;
+  bc->add_option("--data", b.e.data, "benchmark folder (gpos simulate dataset --task benchmark)")->required();
+  bc->add_option("--json", b.json, "write the metrics here too")->capture_default_str();
+  bc->add_option("--roc", b.roc, "write the ROC curve of the image-level score here (PNG)")->capture_default_str();
+  bc->add_option("--models", b.e.pipeline.models_dir, "folder with manifest.json and the models")->capture_default_str();
+  bc->add_option("--backend", b.e.pipeline.backend, "opencv (ONNX files) | torch (checkpoints)")->capture_default_str();
+  bc->add_option("--threads", b.e.pipeline.threads, "backend threads per network")->capture_default_str();
+  bc->add_option("--ok-threshold", b.e.pipeline.ok_threshold, "OK score threshold T for TP / TN")->capture_default_str();
+  bc->add_option("--detector-threshold", b.e.pipeline.detector_threshold, "detection score threshold")->capture_default_str();
+  bc->add_option("--limit", b.e.limit, "evaluate only the first N frames (-1: all)")->capture_default_str();
+  bc->add_option("--results", b.e.results, "write every frame's result here (JSON lines)")->capture_default_str();
+  bc->add_option("--draw-dir", b.e.draw_dir, "write annotated frames here (truth ring centre magenta)")->capture_default_str();
+  bc->add_option("--draw", b.e.draw, "how many frames to draw with --draw-dir")->capture_default_str();
+  bc->add_flag("--quiet", b.e.quiet, "no progress bar");
+  bc->footer(
+      "FPS counts the pipeline's own time per frame (detector to target), not PNG decoding.\n"
+      "Examples:\n"
+      "  gpos simulate dataset --task benchmark --count 400 --seed 9201 --lighting dark --out data/bench_dark\n"
+      "  gpos eval benchmark --data data/bench_dark --json runs/bench_dark.json --roc docs/images/roc_dark.png");
+  bc->callback([] {
+    Status s = RunEvalBenchmark(b);
+    if (!s.ok()) Fail(s);
+  });
+
   hc->callback([] {
     auto r = train::EvaluateHands(h);
     if (!r.ok()) return Fail(r.status());

@@ -27,5 +27,6 @@ void AddTrainCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
 void AddExportCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);
+void AddRunCommand(CLI::App& app);
 
 }  // namespace gpos::cli

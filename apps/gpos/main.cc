@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   gpos::cli::AddEvalCommand(app);
   gpos::cli::AddExportCommand(app);
   gpos::cli::AddBenchCommand(app);
+  gpos::cli::AddRunCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

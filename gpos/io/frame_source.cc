@@ -1,12 +1,17 @@
-// gpos/io/frame_source.cc: the frame-source scheme registry and RecordingSource.
+// gpos/io/frame_source.cc: the frame-source scheme registry, spec options and RecordingSource.
 #include "gpos/io/frame_source.h"
 
+#include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <mutex>
 
+#include "gpos/io/openni2_source.h"
 #include "gpos/io/tum.h"
+#include "gpos/io/video_source.h"
 
 namespace gpos::io {
 namespace {
@@ -26,6 +31,18 @@ Registry& GetRegistry() {
     };
     r->factories["tum"] = [](const std::string& rest) -> StatusOr<std::unique_ptr<FrameSource>> {
       GPOS_ASSIGN_OR_RETURN(auto src, TumSource::Open(rest, TumOptions()));
+      return std::unique_ptr<FrameSource>(std::move(src));
+    };
+    r->factories["openni2"] = [](const std::string& rest) -> StatusOr<std::unique_ptr<FrameSource>> {
+      GPOS_ASSIGN_OR_RETURN(auto src, OpenNi2Source::Open(rest, OpenNi2Options()));
+      return std::unique_ptr<FrameSource>(std::move(src));
+    };
+    r->factories["v4l2"] = [](const std::string& rest) -> StatusOr<std::unique_ptr<FrameSource>> {
+      GPOS_ASSIGN_OR_RETURN(auto src, VideoSource::OpenV4l2Spec(rest));
+      return std::unique_ptr<FrameSource>(std::move(src));
+    };
+    r->factories["video"] = [](const std::string& rest) -> StatusOr<std::unique_ptr<FrameSource>> {
+      GPOS_ASSIGN_OR_RETURN(auto src, VideoSource::OpenVideoSpec(rest));
       return std::unique_ptr<FrameSource>(std::move(src));
     };
     return r;
@@ -93,6 +110,48 @@ StatusOr<std::unique_ptr<FrameSource>> OpenFrameSource(const std::string& spec) 
   if (std::filesystem::exists(std::filesystem::path(spec) / "recording.json", ec)) return OpenFrameSource("recording:" + spec);
   return InvalidArgumentError("'" + spec + "' is neither 'scheme:...' nor a gpos recording folder (no recording.json); "
                               "known schemes: " + SchemeList());
+}
+
+StatusOr<double> SourceQuery::Number(const std::string& key, double fallback) const {
+  auto it = options.find(key);
+  if (it == options.end()) return fallback;
+  const std::string& v = it->second;
+  char* end = nullptr;
+  const double x = v.empty() ? 0.0 : std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != 0 || !std::isfinite(x) || std::isspace(static_cast<unsigned char>(v[0]))) {
+    return InvalidArgumentError("option " + key + "=" + v + " is not a number");
+  }
+  return x;
+}
+
+StatusOr<SourceQuery> ParseSourceQuery(const std::string& rest, const std::vector<std::string>& allowed) {
+  SourceQuery q;
+  const size_t mark = rest.find('?');
+  q.target = rest.substr(0, mark);
+  if (mark == std::string::npos) return q;
+  std::string allowed_list;
+  for (const std::string& a : allowed) allowed_list += (allowed_list.empty() ? "" : ", ") + a;
+  if (allowed.empty()) allowed_list = "none";
+  const std::string query = rest.substr(mark + 1);
+  size_t begin = 0;
+  while (begin <= query.size()) {
+    const size_t amp = std::min(query.find('&', begin), query.size());
+    const std::string pair = query.substr(begin, amp - begin);
+    const size_t eq = pair.find('=');
+    const std::string key = pair.substr(0, eq);
+    if (eq == std::string::npos || key.empty()) {
+      return InvalidArgumentError("'" + rest + "': expected options as ?key=value&key=value, got '" + pair +
+                                  "' (options: " + allowed_list + ")");
+    }
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+      return InvalidArgumentError("'" + rest + "': unknown option '" + key + "' (options: " + allowed_list + ")");
+    }
+    if (!q.options.emplace(key, pair.substr(eq + 1)).second) {
+      return InvalidArgumentError("'" + rest + "': option '" + key + "' given twice");
+    }
+    begin = amp + 1;
+  }
+  return q;
 }
 
 StatusOr<std::unique_ptr<RecordingSource>> RecordingSource::Open(const std::string& dir) {

@@ -1,10 +1,13 @@
 // gpos/io/frame_source.h: a stream of RGB-D frames from anywhere (a recording, a public dataset,
-// the simulator, later a live camera), chosen at run time by a spec string.
+// the simulator, a live camera), chosen at run time by a spec string.
 //
-//   "recording:DIR"  a gpos recording (docs/recording-format.md); a bare DIR holding recording.json
-//                    means the same
-//   "tum:DIR"        a TUM RGB-D benchmark sequence (gpos/io/tum.h)
-//   "sim:..."        registered by gpos_sim (io does not depend on sim)
+//   "recording:DIR"     a gpos recording (docs/recording-format.md); a bare DIR holding
+//                       recording.json means the same
+//   "tum:DIR"           a TUM RGB-D benchmark sequence (gpos/io/tum.h)
+//   "openni2:[URI]"     a live OpenNI2 RGB-D camera, any or the given one (gpos/io/openni2_source.h)
+//   "v4l2:DEV[?...]"    a live V4L2 camera, /dev/videoN or N; RGB only (gpos/io/video_source.h)
+//   "video:FILE[?...]"  a video file OpenCV can read; RGB only (gpos/io/video_source.h)
+//   "sim:..."           registered by gpos_sim (io does not depend on sim)
 //
 //   GPOS_ASSIGN_OR_RETURN(std::unique_ptr<io::FrameSource> src, io::OpenFrameSource("tum:/data/fr1_xyz"));
 //   while (true) {
@@ -18,6 +21,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -55,13 +59,27 @@ class FrameSource {
 // Builds a source from the spec with the "scheme:" prefix removed.
 using FrameSourceFactory = std::function<StatusOr<std::unique_ptr<FrameSource>>(const std::string& rest)>;
 
-// Adds (or replaces) a scheme. "recording" and "tum" are built in. Thread safe.
+// Adds (or replaces) a scheme. "openni2", "recording", "tum", "v4l2" and "video" are built in.
+// Thread safe.
 void RegisterFrameSourceScheme(const std::string& scheme, FrameSourceFactory factory);
-// Registered schemes, sorted: {"recording", "tum", ...}.
+// Registered schemes, sorted: {"openni2", "recording", "tum", "v4l2", "video", ...}.
 std::vector<std::string> FrameSourceSchemes();
 // "scheme:rest", or a bare path to a folder holding recording.json. An unknown scheme gives
 // InvalidArgument listing the known ones.
 StatusOr<std::unique_ptr<FrameSource>> OpenFrameSource(const std::string& spec);
+
+// The options of a spec, "TARGET?key=value&key=value" (what follows "scheme:"), for the schemes that
+// take any ("v4l2:0?width=640&height=480"). The TARGET itself cannot hold a '?'.
+struct SourceQuery {
+  std::string target;                          // before the '?'
+  std::map<std::string, std::string> options;  // key -> value, keys unique
+
+  // The option as a finite number, `fallback` when it is absent.
+  StatusOr<double> Number(const std::string& key, double fallback) const;
+};
+// Splits `rest`; a key not in `allowed`, a repeated or empty key, or a pair without '=' is
+// InvalidArgument naming `rest` and listing the allowed keys.
+StatusOr<SourceQuery> ParseSourceQuery(const std::string& rest, const std::vector<std::string>& allowed);
 
 // A gpos recording as a FrameSource (scheme "recording").
 class RecordingSource : public FrameSource {

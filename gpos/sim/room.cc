@@ -374,6 +374,7 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
   if ((intent.technician_ok || intent.second_ok) && n_tech < 1) n_tech = 1;
   if (intent.second_ok && n_tech < 2) n_tech = 2;
   std::array<double, 2> side_used = {0, 0};
+  double third_side = 1.0;
   for (int t = 0; t < n_tech; ++t) {
     PersonSpec tech;
     tech.shape = BodyShape::Random(rng);
@@ -382,10 +383,12 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
     // Side of the table: alternate, the OK technician on a random side.
     double side = (t == 0) ? (rng.Bernoulli(0.5) ? 1.0 : -1.0) : -side_used[0];
     if (t == 2) side = rng.Bernoulli(0.5) ? 1.0 : -1.0;
+    if (t == 3) side = -third_side;  // a fourth (asked for explicitly only) opposite the third
+    if (t == 2) third_side = side;
     if (t < 2) side_used[t] = side;
     double along = ok_here ? layout.coil_centre_world.z() + rng.Uniform(-0.35, 0.25)
                            : layout.table_max.z() - rng.Uniform(0.2, 1.9);
-    if (t == 2) along = layout.table_max.z() - rng.Uniform(1.2, 2.2);
+    if (t >= 2) along = layout.table_max.z() - rng.Uniform(1.2, 2.2);
     double dist = r.table_width_m / 2 + rng.Uniform(0.22, 0.42);
     tech.feet = Vec3d(side * dist, r.floor_y_m, along);
     // Facing the table (toward -side along x), with some turn.
@@ -417,6 +420,16 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
       HandSpec& hand = tech.hands[reach];
       Vec3d over(rng.Uniform(-0.15, 0.15), layout.coil_top_y_m + rng.Uniform(0.0, 0.3),
                  std::clamp(tech.feet.z() + rng.Uniform(-0.3, 0.3), layout.table_min.z() + 0.2,
+                            layout.table_max.z() - 0.05));
+      double yaw = std::atan2(-side, 0.0) + rng.Normal(0, 40.0) * kDeg;
+      double tilt = rng.Uniform(-M_PI, M_PI);
+      hand.wrist_target = OkWristPose(hand.shape, hand.pose, over, r.T_scanner_from_camera.translation(), yaw, tilt);
+    }
+    if (intent.both_hands_over_table) {
+      // The other hand over the table too (benchmarks that need many hands in view).
+      HandSpec& hand = tech.hands[1 - reach];
+      Vec3d over(rng.Uniform(-0.2, 0.2), layout.coil_top_y_m + rng.Uniform(0.1, 0.35),
+                 std::clamp(tech.feet.z() + rng.Uniform(-0.45, 0.45), layout.table_min.z() + 0.2,
                             layout.table_max.z() - 0.05));
       double yaw = std::atan2(-side, 0.0) + rng.Normal(0, 40.0) * kDeg;
       double tilt = rng.Uniform(-M_PI, M_PI);

@@ -60,13 +60,15 @@ StatusOr<std::pair<int, int>> ParseResolution(const std::string& s);
 
 // What a sampled scene must contain (the sampler fills in everything else at random).
 struct SceneIntent {
-  int technicians = -1;          // 0..3; -1 = random (1..3)
+  int technicians = -1;          // 0..4; -1 = random (0..3); 4 only when asked (benchmarks)
   bool technician_ok = false;    // one technician holds OK with the ring over the coil centre
   bool second_ok = false;        // a second technician also holds OK (the "two OK hands" case)
   bool patient_ok = false;       // the patient makes an OK sign
   // Gesture of the technicians' other hands/gestures when not OK; nullopt = random mix
   // (HaGRID classes, relaxed, holding, and the almost-OK hard negatives).
   std::optional<Gesture> technician_gesture;
+  // Both hands of every technician over the table (benchmarks that need many hands in view).
+  bool both_hands_over_table = false;
   static SceneIntent OkFrame() { SceneIntent i; i.technician_ok = true; return i; }
 };
 

@@ -2,6 +2,7 @@
 #include "gpos/stages/hands/hand_models.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
@@ -186,8 +187,14 @@ StatusOr<std::vector<HandEstimate>> HandModels::RunLandmarks(const std::vector<H
   return out;
 }
 
-StatusOr<std::vector<HandEstimate>> HandModels::Run(const std::vector<HandCropInput>& hands) {
+StatusOr<std::vector<HandEstimate>> HandModels::Run(const std::vector<HandCropInput>& hands,
+                                                    HandModelsTimings* timings) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
   GPOS_ASSIGN_OR_RETURN(std::vector<HandEstimate> out, RunLandmarks(hands));
+  const auto t1 = Clock::now();
+  auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+  if (timings) *timings = HandModelsTimings{ms(t0, t1), 0.0};
   if (hands.empty()) return out;
   Impl& I = *impl_;
   std::vector<cv::Mat> crops;
@@ -225,6 +232,7 @@ StatusOr<std::vector<HandEstimate>> HandModels::Run(const std::vector<HandCropIn
     e.hagrid_class = static_cast<int>(std::max_element(e.hagrid_prob.begin(), e.hagrid_prob.end()) - e.hagrid_prob.begin());
     e.cam_t = Vec3d(cam[i * 3], cam[i * 3 + 1], cam[i * 3 + 2]);
   }
+  if (timings) timings->pose_ms = ms(t1, Clock::now());
   return out;
 }
 

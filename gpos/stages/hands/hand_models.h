@@ -79,6 +79,12 @@ struct HandEstimate {
   Vec2d ring_centre_frame_px = Vec2d::Zero();
 };
 
+// Wall time of the two networks in the last Run (pre- and post-processing included), ms.
+struct HandModelsTimings {
+  double landmarks_ms = 0;
+  double pose_ms = 0;
+};
+
 class HandModels {
  public:
   static StatusOr<std::unique_ptr<HandModels>> Create(const HandModelsOptions& options);
@@ -90,7 +96,8 @@ class HandModels {
   const std::string& pose_sha256() const;
   const std::string& backend() const;  // "opencv" | "torch"
   // Every crop must be S x S CV_8UC3; an empty list gives an empty result.
-  StatusOr<std::vector<HandEstimate>> Run(const std::vector<HandCropInput>& hands);
+  StatusOr<std::vector<HandEstimate>> Run(const std::vector<HandCropInput>& hands,
+                                          HandModelsTimings* timings = nullptr);
   // The landmark network alone (keypoints_crop_px / frame_px / confidence / ring centre filled).
   StatusOr<std::vector<HandEstimate>> RunLandmarks(const std::vector<HandCropInput>& hands);
 

@@ -1,0 +1,75 @@
+// gpos/pipeline/draw.cc: see the header.
+#include "gpos/pipeline/draw.h"
+
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+
+#include "gpos/core/hand.h"
+#include "gpos/stages/detector/draw.h"
+
+namespace gpos::pipeline {
+
+namespace {
+cv::Point2d P(const Vec2d& p) { return {p.x(), p.y()}; }
+void Text(cv::Mat* img, const std::string& s, cv::Point at, const cv::Scalar& colour,
+          double scale = 0.42) {
+  cv::putText(*img, s, at + cv::Point(1, 1), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0),
+              2, cv::LINE_AA);
+  cv::putText(*img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
+}
+}  // namespace
+
+void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
+  detector::DrawDetections(r.detections, 0.0f, img);
+  const auto& parents = HandKeypointParents();
+  for (size_t i = 0; i < r.hands.size(); ++i) {
+    const HandResult& h = r.hands[i];
+    const cv::Point top(static_cast<int>(h.det.box.x0), static_cast<int>(h.det.box.y0) - 4);
+    if (!h.technician) {
+      Text(img, h.track_id > 0 ? "patient #" + std::to_string(h.track_id) : "patient", top, cv::Scalar(0, 140, 255));
+      continue;
+    }
+    char label[64];
+    if (h.estimated)
+      std::snprintf(label, sizeof(label), "#%lld OK %.2f", static_cast<long long>(h.track_id),
+                    h.est.ok_prob);
+    else
+      std::snprintf(label, sizeof(label), "#%lld", static_cast<long long>(h.track_id));
+    const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
+    Text(img, label, top, ok ? cv::Scalar(0, 255, 0) : cv::Scalar(220, 220, 220));
+    if (!h.estimated) continue;
+    for (int k = 1; k < kNumHandKeypoints; ++k)
+      cv::line(*img, P(h.est.keypoints_frame_px[parents[k]]), P(h.est.keypoints_frame_px[k]),
+               cv::Scalar(0, 230, 0), 1, cv::LINE_AA);
+    cv::circle(*img, P(h.ring_px_smoothed), 3, cv::Scalar(0, 230, 255), -1, cv::LINE_AA);
+    if (h.depth.n_used > 0)
+      cv::circle(*img, P(h.ring_px),
+                 static_cast<int>(std::lround(RingDepthRadiusPx(h.ring_radius_px))),
+                 h.depth.valid ? cv::Scalar(0, 230, 255) : cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
+    if (!ok) continue;
+    const cv::Point below(static_cast<int>(h.det.box.x0), static_cast<int>(h.det.box.y1) + 14);
+    char t[96];
+    if (h.target_scanner_mm_smoothed) {
+      const Vec3d& m = *h.target_scanner_mm_smoothed;
+      std::snprintf(t, sizeof(t), "%s%.0f, %.0f, %.0f mm",
+                    h.target_source == "depth" ? "" : "FALLBACK ", m.x(), m.y(), m.z());
+      Text(img, t, below,
+           h.target_source == "depth" ? cv::Scalar(0, 230, 255) : cv::Scalar(0, 0, 255));
+    } else {
+      Text(img, "no target: " + h.no_target_reason, below, cv::Scalar(0, 0, 255), 0.38);
+    }
+  }
+  char status[160];
+  if (r.detector_ran)
+    std::snprintf(status, sizeof(status),
+                  "frame %lld  technician %d  patient %d  best OK %.2f  %.1f ms",
+                  static_cast<long long>(r.frame_id), r.n_technician, r.n_patient, r.max_ok_score,
+                  r.stage_ms.count("total") ? r.stage_ms.at("total") : 0.0);
+  else
+    std::snprintf(status, sizeof(status), "frame %lld  idle (detector skipped by the duty cycle)",
+                  static_cast<long long>(r.frame_id));
+  Text(img, status, cv::Point(8, 18), cv::Scalar(255, 255, 255), 0.5);
+}
+
+}  // namespace gpos::pipeline

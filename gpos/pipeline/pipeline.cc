@@ -1,0 +1,318 @@
+// gpos/pipeline/pipeline.cc: see the header.
+#include "gpos/pipeline/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "gpos/core/hand.h"
+#include "gpos/pipeline/target_geometry.h"
+#include "gpos/stages/detector/hand_detector.h"
+
+namespace gpos::pipeline {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+Json Vec(const Vec2d& v) { return Json{v.x(), v.y()}; }
+Json Vec(const Vec3d& v) { return Json{v.x(), v.y(), v.z()}; }
+Json OptVec(const std::optional<Vec3d>& v) { return v ? Vec(*v) : Json(nullptr); }
+
+double RingRadiusPx(const HandKeypoints2d& kp, const Vec2d& centre) {
+  double sum = 0;
+  for (int k : RingLoopKeypoints()) sum += (kp[k] - centre).norm();
+  return sum / static_cast<double>(RingLoopKeypoints().size());
+}
+
+}  // namespace
+
+Status PipelineOptions::Validate() const {
+  if (threads < 0)
+    return InvalidArgumentError("pipeline: threads must be >= 0, got " + std::to_string(threads));
+  if (!(detector_threshold > 0 && detector_threshold < 1))
+    return InvalidArgumentError("pipeline: detector threshold must be in (0, 1), got " +
+                                std::to_string(detector_threshold));
+  if (!(ok_threshold > 0 && ok_threshold < 1))
+    return InvalidArgumentError("pipeline: OK threshold must be in (0, 1), got " +
+                                std::to_string(ok_threshold));
+  if (max_hands < 1)
+    return InvalidArgumentError("pipeline: max hands must be >= 1, got " +
+                                std::to_string(max_hands));
+  GPOS_RETURN_IF_ERROR(depth.Validate().WithContext("pipeline: depth reading"));
+  GPOS_RETURN_IF_ERROR(tracker.Validate().WithContext("pipeline: tracker"));
+  if (fallback_plane_y_mm && !std::isfinite(*fallback_plane_y_mm))
+    return InvalidArgumentError("pipeline: fallback plane height must be finite");
+  return OkStatus();
+}
+
+Json FrameResult::ToJson() const {
+  Json hands_json = Json::array();
+  for (const HandResult& h : hands) {
+    Json j{{"track_id", h.track_id},
+           {"score", h.det.score},
+           {"box", Json{h.det.box.x0, h.det.box.y0, h.det.box.x1, h.det.box.y1}},
+           {"angle_deg", h.det.angle_deg},
+           {"assoc_px", Vec(h.det.assoc_px)},
+           {"patient", h.det.is_patient},
+           {"technician", h.technician},
+           {"estimated", h.estimated}};
+    if (h.estimated) {
+      j["ok_score"] = h.est.ok_prob;
+      j["ok"] = h.ok;
+      j["hagrid_class"] = h.est.hagrid_class;
+      j["ring_px"] = Vec(h.ring_px);
+      j["ring_px_smoothed"] = Vec(h.ring_px_smoothed);
+      Json kp = Json::array();
+      for (const Vec2d& p : h.est.keypoints_frame_px)
+        kp.push_back(Json{std::round(p.x() * 10) / 10, std::round(p.y() * 10) / 10});
+      j["keypoints_px"] = kp;
+      j["depth"] = Json{{"valid", h.depth.valid},
+                        {"depth_mm", h.depth.depth_mm},
+                        {"spread_mm", h.depth.spread_mm},
+                        {"valid_fraction", h.depth.valid_fraction},
+                        {"reason", h.depth.reason}};
+      j["hand_height_mm"] = h.hand_height_mm ? Json(*h.hand_height_mm) : Json(nullptr);
+      j["target_scanner_mm"] = OptVec(h.target_scanner_mm);
+      j["target_scanner_mm_smoothed"] = OptVec(h.target_scanner_mm_smoothed);
+      j["target_source"] = h.target_source;
+      j["no_target_reason"] = h.no_target_reason;
+    }
+    hands_json.push_back(j);
+  }
+  Json stages = Json::object();
+  for (const auto& [k, v] : stage_ms) stages[k] = std::round(v * 1000) / 1000;
+  return Json{{"frame", frame_id},
+              {"t_s", timestamp.seconds()},
+              {"detector_ran", detector_ran},
+              {"n_detections", detections.size()},
+              {"n_technician", n_technician},
+              {"n_patient", n_patient},
+              {"best_hand", best_hand},
+              {"max_ok_score", max_ok_score},
+              {"hands", hands_json},
+              {"stage_ms", stages}};
+}
+
+struct Pipeline::Impl {
+  PipelineOptions o;
+  ModelSet models;
+  std::unique_ptr<detector::HandDetector> detector;
+  std::unique_ptr<hands::HandModels> hand_models;
+  std::optional<PinholeCamera> camera;
+  std::optional<TargetGeometry> geometry;  // nullopt without T_scanner_camera
+  std::optional<HandTracker> tracker;
+
+  void Localize(const Frame& frame, HandResult* h) const;
+};
+
+// Depth through the ring -> camera frame -> scanner frame, or the flagged fallback, or no target
+// with its reason.
+void Pipeline::Impl::Localize(const Frame& frame, HandResult* h) const {
+  DepthReadingOptions dopt = o.depth;
+  dopt.radius_px = RingDepthRadiusPx(h->ring_radius_px);
+  h->depth = ReadDepthAt(frame.depth, h->ring_px, dopt);
+  if (h->depth.valid) {
+    // The hand's own depth on its thumb / index ring keypoints: a real hand is above the surface
+    // seen through its ring, a photo or a hand lying flat is not (SAFETY.md rules 7-8).
+    std::vector<Vec2d> ring_pts;
+    for (int k : RingLoopKeypoints()) ring_pts.push_back(h->est.keypoints_frame_px[k]);
+    if (auto hand_depth = MedianDepthAt(frame.depth, ring_pts, 1))
+      h->hand_height_mm = h->depth.depth_mm - *hand_depth;
+  }
+  if (!geometry) {
+    h->no_target_reason = "no calibration (T_scanner_camera unknown)";
+    return;
+  }
+  if (!camera->Contains(h->ring_px)) {
+    h->no_target_reason = "ring centre outside the image";
+    return;
+  }
+  const std::optional<TargetPoint> t =
+      geometry->Locate(h->ring_px, h->depth, o.fallback_plane_y_mm);
+  if (!h->depth.valid) h->no_target_reason = "depth through the ring: " + h->depth.reason;
+  if (!t) {
+    if (h->depth.valid)
+      h->no_target_reason = "the ring's ray does not give a point in front of the camera";
+    return;
+  }
+  h->target_scanner_mm = t->p_scanner_mm;
+  h->target_camera_mm =
+      MetresToMm(geometry->T_scanner_from_camera().inverse() * MmToMetres(t->p_scanner_mm));
+  h->target_source = TargetSourceName(t->source);
+  if (t->source != TargetSource::kDepth)
+    h->no_target_reason += " (flagged fallback: " + t->note + ")";
+}
+
+Pipeline::Pipeline() : impl_(std::make_unique<Impl>()) {}
+Pipeline::~Pipeline() = default;
+const PipelineOptions& Pipeline::options() const { return impl_->o; }
+const ModelSet& Pipeline::models() const { return impl_->models; }
+
+StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const PipelineOptions& o) {
+  GPOS_RETURN_IF_ERROR(o.Validate());
+  std::unique_ptr<Pipeline> p(new Pipeline());
+  Impl& I = *p->impl_;
+  I.o = o;
+  GPOS_ASSIGN_OR_RETURN(I.models, FindModelSet(o.models_dir, o.backend, o.verify_checksums));
+  detector::HandDetectorOptions d;
+  d.model_path = I.models.detector.path;
+  d.expected_sha256 = I.models.detector.sha256;
+  d.score_threshold = o.detector_threshold;
+  d.backend = o.backend;
+  d.threads = o.threads;
+  GPOS_ASSIGN_OR_RETURN(I.detector, detector::HandDetector::Create(d));
+  hands::HandModelsOptions h;
+  h.landmarks_path = I.models.landmarks.path;
+  h.pose_path = I.models.pose.path;
+  h.landmarks_sha256 = I.models.landmarks.sha256;
+  h.pose_sha256 = I.models.pose.sha256;
+  h.threads = o.threads;
+  h.backend = o.backend;
+  GPOS_ASSIGN_OR_RETURN(I.hand_models, hands::HandModels::Create(h));
+  GPOS_ASSIGN_OR_RETURN(HandTracker tracker, HandTracker::Create(o.tracker));
+  I.tracker = std::move(tracker);
+  return p;
+}
+
+Status Pipeline::SetCalibration(const PinholeCamera& camera, const std::optional<Isometry3d>& T) {
+  GPOS_RETURN_IF_ERROR(camera.Validate().WithContext("pipeline: calibration"));
+  std::optional<TargetGeometry> g;
+  if (T) {
+    GPOS_ASSIGN_OR_RETURN(TargetGeometry tg, TargetGeometry::Create(camera, *T));
+    g = std::move(tg);
+  }
+  impl_->camera = camera;
+  impl_->geometry = std::move(g);
+  return OkStatus();
+}
+
+void Pipeline::Reset() { impl_->tracker->Reset(); }
+
+Json Pipeline::Describe() const {
+  const Impl& I = *impl_;
+  return Json{{"models", I.models.ToJson()},      {"backend", I.detector->backend()},
+              {"threads", I.o.threads},           {"detector_threshold", I.o.detector_threshold},
+              {"ok_threshold", I.o.ok_threshold}, {"tracking", I.o.track}};
+}
+
+FrameResult Pipeline::Skip(const Frame& frame) {
+  FrameResult r;
+  r.frame_id = frame.id;
+  r.timestamp = frame.timestamp;
+  r.detector_ran = false;
+  if (impl_->o.track) impl_->tracker->Update(frame.timestamp.seconds(), {}).status().IgnoreError();
+  return r;
+}
+
+StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
+  Impl& I = *impl_;
+  const auto t_start = Clock::now();
+  const std::string what = "frame " + std::to_string(frame.id);
+  if (frame.color.empty())
+    return InvalidArgumentError("pipeline: " + what + " has no colour image");
+  GPOS_RETURN_IF_ERROR(ValidateFrame(frame, "pipeline: " + what));
+  if (I.camera &&
+      (frame.color.cols != I.camera->width_px || frame.color.rows != I.camera->height_px))
+    return InvalidArgumentError(
+        "pipeline: " + what + " is " + std::to_string(frame.color.cols) + "x" +
+        std::to_string(frame.color.rows) + " but the calibrated camera is " +
+        std::to_string(I.camera->width_px) + "x" + std::to_string(I.camera->height_px));
+  FrameResult r;
+  r.frame_id = frame.id;
+  r.timestamp = frame.timestamp;
+
+  // 1-2. Detect; the patient rule marks the patient's hands.
+  GPOS_ASSIGN_OR_RETURN(r.detections, I.detector->Process(frame.color));
+  const auto t_det = Clock::now();
+  r.stage_ms["detect"] = Ms(t_start, t_det);
+
+  for (const detector::Detection& d : r.detections) {
+    if (d.category != 1) continue;
+    HandResult h;
+    h.det = d;
+    h.technician = !d.is_patient;
+    r.n_technician += h.technician;
+    r.n_patient += !h.technician;
+    r.hands.push_back(h);
+  }
+
+  // 3. Align and crop the technician hands (best first, at most max_hands).
+  std::vector<int> order;
+  for (size_t i = 0; i < r.hands.size(); ++i)
+    if (r.hands[i].technician) order.push_back(static_cast<int>(i));
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return r.hands[a].det.score > r.hands[b].det.score; });
+  if (static_cast<int>(order.size()) > I.o.max_hands) order.resize(I.o.max_hands);
+  std::vector<hands::HandCropInput> crops;
+  crops.reserve(order.size());
+  const int S = I.hand_models->input_size();
+  for (int i : order)
+    crops.push_back(hands::CropHand(frame.color, r.hands[i].det.box, r.hands[i].det.angle_deg, S));
+  const auto t_crop = Clock::now();
+  r.stage_ms["crop"] = Ms(t_det, t_crop);
+
+  // 4-5. Landmarks, then pose + gesture, all hands in one batch each.
+  hands::HandModelsTimings ht;
+  GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, I.hand_models->Run(crops, &ht));
+  const auto t_models = Clock::now();
+  r.stage_ms["landmarks"] = ht.landmarks_ms;
+  r.stage_ms["pose"] = ht.pose_ms;
+
+  // The "O": ring centre, depth through the ring, camera and scanner frame.
+  for (size_t n = 0; n < order.size(); ++n) {
+    HandResult& h = r.hands[order[n]];
+    h.estimated = true;
+    h.est = est[n];
+    h.ok = h.est.ok_prob >= I.o.ok_threshold;
+    h.ring_px = h.est.ring_centre_frame_px;
+    h.ring_px_smoothed = h.ring_px;
+    h.ring_radius_px = RingRadiusPx(h.est.keypoints_frame_px, h.ring_px);
+    I.Localize(frame, &h);
+  }
+  // best_hand: the technician hand with the highest OK score, OK or not (the image-level score).
+  r.best_hand = -1;
+  r.max_ok_score = 0;
+  for (int i : order)
+    if (r.best_hand < 0 || r.hands[i].est.ok_prob > r.max_ok_score) {
+      r.best_hand = i;
+      r.max_ok_score = r.hands[i].est.ok_prob;
+    }
+  const auto t_loc = Clock::now();
+  r.stage_ms["localize"] = Ms(t_models, t_loc);
+
+  // Tracks and smoothing.
+  if (I.o.track) {
+    std::vector<HandObservation> obs;
+    for (const HandResult& h : r.hands) {
+      HandObservation ob;
+      ob.box = h.det.box;
+      ob.ring_px = h.estimated ? h.ring_px : h.det.box.center();
+      ob.score = h.det.score;
+      ob.is_patient = h.det.is_patient;
+      ob.target_scanner_mm = h.target_scanner_mm;
+      obs.push_back(ob);
+    }
+    GPOS_ASSIGN_OR_RETURN(TrackerUpdate up, I.tracker->Update(frame.timestamp.seconds(), obs));
+    for (size_t i = 0; i < r.hands.size(); ++i) {
+      HandResult& h = r.hands[i];
+      h.track_id = up.ids[i];
+      const Track* t = up.Find(h.track_id);
+      if (!t) continue;
+      if (h.estimated) h.ring_px_smoothed = t->ring_px_smoothed;
+      if (h.target_scanner_mm) h.target_scanner_mm_smoothed = t->target_scanner_mm_smoothed;
+    }
+  } else {
+    for (HandResult& h : r.hands) h.target_scanner_mm_smoothed = h.target_scanner_mm;
+  }
+  const auto t_end = Clock::now();
+  r.stage_ms["track"] = Ms(t_loc, t_end);
+  r.stage_ms["total"] = Ms(t_start, t_end);
+  return r;
+}
+
+}  // namespace gpos::pipeline

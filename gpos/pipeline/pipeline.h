@@ -1,0 +1,128 @@
+// gpos/pipeline/pipeline.h: the runtime pipeline on whole RGB-D frames (ARCHITECTURE.md stages 1-5
+// and the "O" localisation): detect -> drop the patient's hands -> align and crop each technician
+// hand by its angle -> 2D landmarks -> 3D pose + gesture -> ring centre -> depth through the ring
+// -> camera frame -> scanner frame, with hand tracks and smoothing across frames.
+//
+// Inputs: frames (core/frame.h: colour CV_8UC3 BGR of the calibrated camera's size, depth CV_16UC1
+// mm registered to colour, or empty for RGB-only sources) in capture order; the calibration
+// (intrinsics + T_scanner_from_camera) set once, or per frame for benchmark sets whose camera
+// moves. Outputs: FrameResult per frame: every detection, every hand with its track id, and for
+// each technician hand the landmarks, 3D pose, OK score, ring centre (px, raw and smoothed), the
+// depth reading with its validity, the hand's height above the surface and the target in scanner mm
+// (raw and smoothed), or the reason there is none. Timings per stage.
+//
+// No training code is linked; the models are loaded once in Create (models/manifest.json gives
+// their files and sha256, checked on load: model_set.h), nothing is read or written in Process.
+//
+// Failure modes: Create: missing / corrupt models or manifest, checksum mismatch (the stages'
+// errors, naming the file). SetCalibration: an invalid camera or a non-rigid transform
+// (kInvalidArgument). Process: a frame whose colour is empty, not CV_8UC3, or not the calibrated
+// size, or whose depth is not CV_16UC1 of the colour's size (kInvalidArgument naming the frame id
+// and the problem). Missing or doubtful depth, a missing calibration or a ring outside the image
+// are not errors: the hand gets no target and says why (HandResult::no_target_reason); nothing
+// downstream may move on it.
+//
+//   GPOS_ASSIGN_OR_RETURN(auto p, Pipeline::Create(PipelineOptions{}));
+//   GPOS_RETURN_IF_ERROR(p->SetCalibration(src->camera(), src->T_scanner_from_camera()));
+//   GPOS_ASSIGN_OR_RETURN(FrameResult r, p->Process(frame));
+//   if (r.best_hand >= 0 && r.hands[r.best_hand].target_scanner_mm) ...
+#pragma once
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "gpos/core/frame.h"
+#include "gpos/core/geometry.h"
+#include "gpos/core/json.h"
+#include "gpos/core/status.h"
+#include "gpos/pipeline/depth_reading.h"
+#include "gpos/pipeline/model_set.h"
+#include "gpos/pipeline/target_geometry.h"
+#include "gpos/pipeline/tracker.h"
+#include "gpos/stages/detector/postprocess.h"
+#include "gpos/stages/hands/hand_models.h"
+
+namespace gpos::pipeline {
+
+struct PipelineOptions {
+  std::string models_dir = "models";  // manifest.json + detector / landmarks / pose
+  std::string backend = "opencv";     // opencv (ONNX, real-time) | torch (checkpoints, debugging)
+  bool verify_checksums = true;       // models must match manifest.json's sha256
+  int threads = 1;                    // backend threads per network
+  float detector_threshold = 0.3f;    // detection score to keep a hand / body / bed
+  double ok_threshold = 0.5;          // OK probability for "OK" (the paper's T)
+  int max_hands = 8;  // technician hands through the hand models per frame, best first
+  // The depth disc's radius is set per hand from its ring (RingDepthRadiusPx: inside the hole).
+  DepthReadingOptions depth;
+  // Documented fallback when the depth through the ring is missing or doubtful: the ray through the
+  // ring centre meets the horizontal plane y = fallback_plane_y_mm of the scanner frame (e.g. the
+  // coil or table surface known from calibration). Off by default; a target from it is flagged
+  // target_source = "plane_fallback" and is never a confirmed target (SAFETY.md rule 8).
+  std::optional<double> fallback_plane_y_mm;
+  bool track = true;  // hand tracks and smoothing across frames (off: each frame on its own)
+  TrackerOptions tracker;
+  Status Validate() const;
+};
+
+struct HandResult {
+  detector::Detection det;        // box, score, angle, association, patient flag
+  int64_t track_id = 0;           // 0 when tracking is off
+  bool technician = false;        // a hand that is not the patient's
+  bool estimated = false;         // went through the hand models (technician, within max_hands)
+  hands::HandEstimate est;        // valid when estimated
+  bool ok = false;                // estimated && est.ok_prob >= ok_threshold
+  Vec2d ring_px = Vec2d::Zero();  // est.ring_centre_frame_px
+  Vec2d ring_px_smoothed = Vec2d::Zero();  // track-smoothed (== ring_px without tracking)
+  double ring_radius_px = 0;               // mean distance of the ring loop keypoints to the centre
+  DepthReading depth;                      // through the ring
+  std::optional<double> hand_height_mm;   // surface depth - depth on the thumb/index ring keypoints
+  std::optional<Vec3d> target_camera_mm;  // surface point through the ring, camera frame
+  std::optional<Vec3d> target_scanner_mm;  // the same in the scanner frame
+  std::optional<Vec3d> target_scanner_mm_smoothed;
+  std::string target_source = "none";  // "depth" | "plane_fallback" | "none"
+  std::string no_target_reason;        // "" when target_source == "depth"
+};
+
+struct FrameResult {
+  FrameId frame_id = 0;
+  Timestamp timestamp;
+  bool detector_ran = true;  // false for frames the duty cycle skipped (no hands then)
+  std::vector<detector::Detection> detections;  // everything the detector kept
+  std::vector<HandResult> hands;                // one per hand detection, detector order
+  int best_hand = -1;       // index in hands of the technician hand with the highest OK score
+  double max_ok_score = 0;  // that score (the paper's image-level score); 0 without one
+  int n_technician = 0, n_patient = 0;
+  // Milliseconds per stage: detect, crop, landmarks, pose, localize (depth + geometry), track; and
+  // total (the whole Process call).
+  std::map<std::string, double> stage_ms;
+  Json ToJson() const;
+};
+
+class Pipeline {
+ public:
+  static StatusOr<std::unique_ptr<Pipeline>> Create(const PipelineOptions& options);
+  ~Pipeline();
+  // The camera the frames come from and its pose in the scanner frame (nullopt: no targets, each
+  // hand says "no calibration").
+  Status SetCalibration(const PinholeCamera& camera,
+                        const std::optional<Isometry3d>& T_scanner_from_camera);
+  StatusOr<FrameResult> Process(const Frame& frame);
+  // A frame the duty cycle skipped: no detector, tracks age by one frame.
+  FrameResult Skip(const Frame& frame);
+  // Forgets every track (a new scene).
+  void Reset();
+  const PipelineOptions& options() const;
+  const ModelSet& models() const;
+  // {"models": ..., "backend", "detector_sha256", ...} for logs and result files.
+  Json Describe() const;
+
+ private:
+  Pipeline();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace gpos::pipeline

@@ -1,0 +1,250 @@
+// The runtime pipeline end to end on the shipped models: a short benchmark generated here by the
+// digital twin (seed 4251, dim light, the same bytes on every machine) clears metric floors that
+// the shipped models clear with margin; the OpenCV DNN and LibTorch backends give the same
+// detections and gestures; tracks stay stable through a scenario; and bad input (missing or
+// tampered models, corrupt frames, missing depth, a wrong calibration) gives a clear error or a
+// flagged no-target, never a crash.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <opencv2/imgproc.hpp>
+
+#include "gpos/core/json.h"
+#include "gpos/data/twin.h"
+#include "gpos/io/image_io.h"
+#include "gpos/pipeline/benchmark_eval.h"
+#include "gpos/pipeline/pipeline.h"
+#include "gpos/sim/dataset.h"
+#include "gpos/sim/sim_source.h"
+#include "gpos/testing/status_matchers.h"
+
+namespace gpos::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+using ::gpos::testing::StatusIs;
+using ::testing::HasSubstr;
+
+std::string ModelsDir() {
+  const char* src = std::getenv("GPOS_SOURCE_DIR");
+  return (fs::path(src ? src : ".") / "models").string();
+}
+
+class PipelineIntegrationTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new gpos::testing::TempDir();
+    sim::DatasetOptions o;
+    o.task = sim::DatasetTask::kBenchmark;
+    o.count = 40;
+    o.seed = 4251;
+    o.domain.lighting = "dim";
+    o.out = bench_dir();
+    o.quiet = true;
+    auto s = sim::WriteDataset(o);
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string bench_dir() { return dir_->str() + "/bench"; }
+
+  static Frame LoadFrame(const data::BenchmarkFrame& bf, FrameId id) {
+    Frame f;
+    f.id = id;
+    f.timestamp = Timestamp::FromSeconds(id / 30.0);
+    auto c = io::ReadPng(bf.color_path);
+    auto d = io::ReadPng(bf.depth_path);
+    EXPECT_TRUE(c.ok() && d.ok());
+    if (c.ok()) f.color = *c;
+    if (d.ok()) f.depth = *d;
+    return f;
+  }
+
+  static gpos::testing::TempDir* dir_;
+};
+gpos::testing::TempDir* PipelineIntegrationTest::dir_ = nullptr;
+
+TEST_F(PipelineIntegrationTest, ShortBenchmarkClearsTheFloors) {
+  BenchmarkEvalOptions o;
+  o.data = bench_dir();
+  o.pipeline.models_dir = ModelsDir();
+  o.quiet = true;
+  GPOS_ASSERT_OK_AND_ASSIGN(BenchmarkEvalResult r, EvaluateBenchmark(o));
+  const Json& j = r.summary;
+  SCOPED_TRACE(j.dump(2));
+  for (const char* k : {"det_rate", "tp_rate", "tn_rate", "rmse_px", "n_okay_localized", "auc", "fps",
+                        "target_error_median_mm", "target_error_p95_mm"})
+    ASSERT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["n_frames"].get<int>(), 40);
+  // Floors below what the shipped models reach on this set (docs/pipeline.md): det 1.0, AUC .85,
+  // TP .63, TN .95, ring error median 1.6 px (RMSE 15 px from one frame where a wrong hand scored
+  // highest), target error median 5.7 mm.
+  EXPECT_GE(j["det_rate"].get<double>(), 0.95);
+  EXPECT_GE(j["auc"].get<double>(), 0.75);
+  EXPECT_GE(j["tp_rate"].get<double>(), 0.50);
+  EXPECT_GE(j["tn_rate"].get<double>(), 0.85);
+  EXPECT_LE(j["ring_error_median_px"].get<double>(), 3.0);
+  EXPECT_LE(j["rmse_px"].get<double>(), 30.0);
+  EXPECT_GE(j["n_okay_localized"].get<int>(), 8);
+  ASSERT_FALSE(j["target_error_median_mm"].is_null());
+  EXPECT_LE(j["target_error_median_mm"].get<double>(), 12.0);
+  EXPECT_GT(j["fps"].get<double>(), 0.0);
+  EXPECT_TRUE(j["by_group"].contains("lighting=dim"));
+}
+
+TEST_F(PipelineIntegrationTest, OpenCvAndTorchBackendsAgree) {
+  GPOS_ASSERT_OK_AND_ASSIGN(data::BenchmarkSet set, data::ReadTwinBenchmark(bench_dir()));
+  PipelineOptions po;
+  po.models_dir = ModelsDir();
+  po.track = false;
+  GPOS_ASSERT_OK_AND_ASSIGN(auto cv_pipe, Pipeline::Create(po));
+  po.backend = "torch";
+  GPOS_ASSERT_OK_AND_ASSIGN(auto torch_pipe, Pipeline::Create(po));
+  int hands = 0;
+  for (size_t i = 0; i < 12; ++i) {
+    const Frame f = LoadFrame(set.frames[i], static_cast<FrameId>(i));
+    GPOS_ASSERT_OK(cv_pipe->SetCalibration(set.camera, set.frames[i].T_scanner_from_camera));
+    GPOS_ASSERT_OK(torch_pipe->SetCalibration(set.camera, set.frames[i].T_scanner_from_camera));
+    GPOS_ASSERT_OK_AND_ASSIGN(FrameResult a, cv_pipe->Process(f));
+    GPOS_ASSERT_OK_AND_ASSIGN(FrameResult b, torch_pipe->Process(f));
+    ASSERT_EQ(a.detections.size(), b.detections.size()) << "frame " << i;
+    ASSERT_EQ(a.hands.size(), b.hands.size()) << "frame " << i;
+    for (size_t k = 0; k < a.hands.size(); ++k) {
+      const HandResult& x = a.hands[k];
+      const HandResult& y = b.hands[k];
+      EXPECT_NEAR(x.det.box.x0, y.det.box.x0, 0.05);
+      EXPECT_NEAR(x.det.box.y1, y.det.box.y1, 0.05);
+      EXPECT_NEAR(x.det.score, y.det.score, 1e-4);
+      EXPECT_EQ(x.technician, y.technician);
+      ASSERT_EQ(x.estimated, y.estimated);
+      if (!x.estimated) continue;
+      ++hands;
+      EXPECT_EQ(x.ok, y.ok) << "frame " << i << " hand " << k;
+      EXPECT_NEAR(x.est.ok_prob, y.est.ok_prob, 1e-4);
+      EXPECT_NEAR((x.ring_px - y.ring_px).norm(), 0.0, 0.02);
+      EXPECT_EQ(x.target_source, y.target_source);
+    }
+    EXPECT_EQ(a.best_hand, b.best_hand);
+  }
+  EXPECT_GT(hands, 6);
+}
+
+TEST_F(PipelineIntegrationTest, TrackIdIsStableWhileTheOkHandIsHeld) {
+  // ok_hold: the technician's OK hand is in view for 4 s; over the hold (1.5-3.5 s) the OK hand
+  // keeps one track id on (almost) every frame.
+  GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("ok_hold?seed=3", 2));
+  PipelineOptions po;
+  po.models_dir = ModelsDir();
+  GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+  GPOS_ASSERT_OK(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
+  std::map<int64_t, int> ok_ids;
+  int ok_frames = 0, frames = 0;
+  while (true) {
+    GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
+    if (!f) break;
+    const double t = f->timestamp.seconds();
+    if (t > 3.5) break;
+    if (t < 1.5 || (++frames % 3) != 0) continue;  // every third frame of the hold
+    GPOS_ASSERT_OK_AND_ASSIGN(FrameResult r, pipe->Process(*f));
+    if (r.best_hand >= 0 && r.hands[r.best_hand].ok) {
+      ++ok_frames;
+      ++ok_ids[r.hands[r.best_hand].track_id];
+    }
+  }
+  ASSERT_GE(ok_frames, 10);
+  int most = 0;
+  for (const auto& [id, n] : ok_ids) most = std::max(most, n);
+  EXPECT_GE(most, ok_frames * 9 / 10) << ok_ids.size() << " ids";
+}
+
+TEST_F(PipelineIntegrationTest, MissingDepthOrCalibrationGivesAFlaggedNoTarget) {
+  GPOS_ASSERT_OK_AND_ASSIGN(data::BenchmarkSet set, data::ReadTwinBenchmark(bench_dir()));
+  PipelineOptions po;
+  po.models_dir = ModelsDir();
+  po.track = false;
+  GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+  size_t i = 0;
+  while (i < set.frames.size() && !set.frames[i].okay) ++i;
+  ASSERT_LT(i, set.frames.size());
+  Frame f = LoadFrame(set.frames[i], 1);
+  f.depth = cv::Mat();  // an RGB-only source
+  GPOS_ASSERT_OK(pipe->SetCalibration(set.camera, set.frames[i].T_scanner_from_camera));
+  GPOS_ASSERT_OK_AND_ASSIGN(FrameResult r, pipe->Process(f));
+  int estimated = 0;
+  for (const HandResult& h : r.hands) {
+    if (!h.estimated) continue;
+    ++estimated;
+    EXPECT_FALSE(h.target_scanner_mm.has_value());
+    EXPECT_EQ(h.target_source, "none");
+    EXPECT_THAT(h.no_target_reason, HasSubstr("depth"));
+  }
+  EXPECT_GT(estimated, 0);
+  // Depth all holes: the same.
+  Frame g = LoadFrame(set.frames[i], 2);
+  g.depth.setTo(0);
+  GPOS_ASSERT_OK_AND_ASSIGN(FrameResult r2, pipe->Process(g));
+  for (const HandResult& h : r2.hands)
+    if (h.estimated) {
+      EXPECT_FALSE(h.target_scanner_mm.has_value());
+    }
+  // No calibration: hands found, no target, says why.
+  GPOS_ASSERT_OK(pipe->SetCalibration(set.camera, std::nullopt));
+  GPOS_ASSERT_OK_AND_ASSIGN(FrameResult r3, pipe->Process(LoadFrame(set.frames[i], 3)));
+  for (const HandResult& h : r3.hands)
+    if (h.estimated) {
+      EXPECT_THAT(h.no_target_reason, HasSubstr("calibration"));
+    }
+}
+
+TEST_F(PipelineIntegrationTest, BadInputGivesClearErrors) {
+  PipelineOptions po;
+  po.models_dir = dir_->str() + "/no_such_models";
+  EXPECT_THAT(Pipeline::Create(po).status(), StatusIs(StatusCode::kNotFound, HasSubstr("no_such_models")));
+
+  // A models folder without a manifest: checksums cannot be checked.
+  const fs::path bare = fs::path(dir_->str()) / "bare_models";
+  fs::create_directories(bare);
+  for (const char* f : {"detector.onnx", "landmarks.onnx", "pose.onnx"})
+    fs::copy_file(fs::path(ModelsDir()) / f, bare / f, fs::copy_options::overwrite_existing);
+  po.models_dir = bare.string();
+  EXPECT_THAT(Pipeline::Create(po).status(), StatusIs(StatusCode::kNotFound, HasSubstr("manifest.json")));
+
+  // A manifest whose checksum does not match the file.
+  GPOS_ASSERT_OK_AND_ASSIGN(Json manifest, ReadJsonFile(ModelsDir() + "/manifest.json"));
+  for (Json& e : manifest["models"])
+    if (e["name"] == "landmarks") e["files"]["onnx"]["sha256"] = std::string(64, '0');
+  GPOS_ASSERT_OK(WriteJsonFile((bare / "manifest.json").string(), manifest));
+  EXPECT_THAT(Pipeline::Create(po).status(), StatusIs(StatusCode::kDataLoss, HasSubstr("landmarks.onnx")));
+
+  po.models_dir = ModelsDir();
+  GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+  GPOS_ASSERT_OK_AND_ASSIGN(data::BenchmarkSet set, data::ReadTwinBenchmark(bench_dir()));
+  GPOS_ASSERT_OK(pipe->SetCalibration(set.camera, set.frames[0].T_scanner_from_camera));
+  Frame f = LoadFrame(set.frames[0], 7);
+  Frame gray = f;
+  cv::cvtColor(f.color, gray.color, cv::COLOR_BGR2GRAY);
+  EXPECT_THAT(pipe->Process(gray).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("frame 7")));
+  Frame empty = f;
+  empty.color = cv::Mat();
+  EXPECT_THAT(pipe->Process(empty).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("no colour")));
+  Frame small = f;
+  cv::resize(f.color, small.color, cv::Size(320, 240));
+  cv::resize(f.depth, small.depth, cv::Size(320, 240), 0, 0, cv::INTER_NEAREST);
+  EXPECT_THAT(pipe->Process(small).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("calibrated camera")));
+  Frame bad_depth = f;
+  f.depth.convertTo(bad_depth.depth, CV_32F);
+  EXPECT_THAT(pipe->Process(bad_depth).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("CV_32FC1")));
+  // A calibration that is not a rigid transform.
+  Isometry3d T = set.frames[0].T_scanner_from_camera;
+  T.matrix()(0, 0) = 2.0;
+  EXPECT_THAT(pipe->SetCalibration(set.camera, T), StatusIs(StatusCode::kInvalidArgument, HasSubstr("orthonormal")));
+}
+
+}  // namespace
+}  // namespace gpos::pipeline
