@@ -181,6 +181,7 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
     sim::SimFrame sf = sim::RenderSimFrame(spec, static_cast<FrameId>(frames.size()),
                                            Timestamp::FromSeconds(frames.size() / 30.0), rng, 2);
     GPOS_RETURN_IF_ERROR(pipe->SetCalibration(spec.room.camera, spec.room.T_scanner_from_camera));
+    pipe->Reset();  // each candidate scene on its own
     GPOS_ASSIGN_OR_RETURN(pipeline::FrameResult r, pipe->Process(sf.frame));
     if (r.n_technician < a.hands) continue;
     camera = spec.room.camera;

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/gpos/commands.h"
+#include "apps/gpos/run_loop.h"
 #include "gpos/core/progress.h"
 #include "gpos/io/recording.h"
 #include "gpos/sim/dataset.h"
@@ -205,16 +206,13 @@ void AddSimulateCommand(CLI::App& app) {
 
 void AddDemoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
-      "demo", "Demo: render a digital-twin scenario into a recording and write a preview sheet");
-  static std::string scenario = "ok_hold", out = "runs/demo";
+      "demo", "Demo: render a digital-twin scenario, then run the runtime pipeline on it with the shipped models");
+  static std::string scenario = "ok_hold", out = "runs/demo", models = "models";
   static uint64_t seed = 3;
-  static std::string model = "models/detector.onnx";
+  static int threads = 2;
   cmd->add_option("--scenario", scenario, "scenario to render")->capture_default_str();
-  cmd->add_option("--model", model, "detector run on the middle frame ('' = none)")->capture_default_str();
-  static std::string hand_models = "models";
-  cmd->add_option("--hand-models", hand_models,
-                  "folder with landmarks.onnx and pose.onnx, run on the technician hands found ('' = none)")
-      ->capture_default_str();
+  cmd->add_option("--models", models, "folder with manifest.json and the models ('' = render only)")->capture_default_str();
+  cmd->add_option("--threads", threads, "backend threads per network")->capture_default_str();
   cmd->add_option("--seed", seed, "seed")->capture_default_str();
   cmd->add_option("--out", out, "output folder")->capture_default_str();
   cmd->footer("Example:\n  gpos demo --scenario patient_ok --seed 5");
@@ -236,77 +234,33 @@ void AddDemoCommand(CLI::App& app) {
               << " motion(s)\n";
     if (player->target_scanner_mm()) {
       const Vec3d t = *player->target_scanner_mm();
-      std::cout << "  true target (ring centre, scanner frame): " << t.x() << ", " << t.y() << ", " << t.z() << " mm\n";
+      std::cout << "  true ring centre (scanner frame): " << t.x() << ", " << t.y() << ", " << t.z() << " mm\n";
     }
     std::cout << "  recording: " << rec << " (" << player->frame_count() << " frames at " << player->fps() << " FPS)\n"
               << "  preview:   " << png << "\n";
-    if (!model.empty()) {
-      // The shipped detector on the middle frame: hands (technician red, patient orange), bodies
-      // blue, the bed white, each hand with its angle and its body.
-      auto reader = io::RecordingReader::Open(rec);
-      if (!reader.ok()) return Fail(reader.status());
-      const size_t mid = (*reader)->size() / 2;
-      auto frame = (*reader)->Read(mid);
-      if (!frame.ok()) return Fail(frame.status());
-      detector::HandDetectorOptions ho;
-      ho.model_path = model;
-      auto det = detector::HandDetector::Create(ho);
-      if (!det.ok()) return Fail(det.status());
-      auto dets = (*det)->Process(frame->color);
-      if (!dets.ok()) return Fail(dets.status());
-      cv::Mat img = frame->color.clone();
-      detector::DrawDetections(*dets, 0.0f, &img);  // the detector already applied its score threshold
-      int hands = 0, patient_hands = 0;
-      for (const auto& x : *dets) {
-        hands += x.category == 1;
-        patient_hands += x.category == 1 && x.is_patient;
-      }
-      // The hand models on every technician hand: skeleton (green), ring centre (yellow), OK score.
-      std::string hand_report;
-      namespace fs = std::filesystem;
-      if (!hand_models.empty() && fs::exists(fs::path(hand_models) / "landmarks.onnx") &&
-          fs::exists(fs::path(hand_models) / "pose.onnx")) {
-        hands::HandModelsOptions mo;
-        mo.landmarks_path = (fs::path(hand_models) / "landmarks.onnx").string();
-        mo.pose_path = (fs::path(hand_models) / "pose.onnx").string();
-        auto hm = hands::HandModels::Create(mo);
-        if (!hm.ok()) return Fail(hm.status());
-        std::vector<hands::HandCropInput> in;
-        std::vector<const detector::Detection*> which;
-        for (const auto& x : *dets)
-          if (x.category == 1 && !x.is_patient) {
-            in.push_back(hands::CropHand(frame->color, x.box, x.angle_deg, (*hm)->input_size()));
-            which.push_back(&x);
-          }
-        auto est = (*hm)->Run(in);
-        if (!est.ok()) return Fail(est.status());
-        const auto& parents = HandKeypointParents();
-        for (size_t i = 0; i < est->size(); ++i) {
-          const hands::HandEstimate& e = (*est)[i];
-          auto P = [](const Vec2d& p) { return cv::Point2d(p.x(), p.y()); };
-          for (int k = 1; k < kNumHandKeypoints; ++k)
-            cv::line(img, P(e.keypoints_frame_px[parents[k]]), P(e.keypoints_frame_px[k]), cv::Scalar(0, 230, 0), 1,
-                     cv::LINE_AA);
-          cv::circle(img, P(e.ring_centre_frame_px), 3, cv::Scalar(0, 230, 255), -1, cv::LINE_AA);
-          char t[48];
-          std::snprintf(t, sizeof(t), "OK %.2f", e.ok_prob);
-          cv::putText(img, t, cv::Point(int(which[i]->box.x0), int(which[i]->box.y1) + 14), cv::FONT_HERSHEY_SIMPLEX,
-                      0.45, e.ok_prob >= 0.5 ? cv::Scalar(0, 255, 0) : cv::Scalar(200, 200, 200), 1, cv::LINE_AA);
-          char line[160];
-          std::snprintf(line, sizeof(line), "\n  technician hand %zu: OK %.2f, ring centre (%.1f, %.1f) px", i + 1,
-                        e.ok_prob, e.ring_centre_frame_px.x(), e.ring_centre_frame_px.y());
-          hand_report += line;
-        }
-        if (est->empty()) hand_report = "\n  hand models: no technician hand on this frame";
-      }
-      const std::string det_png = out + "/detections.png";
-      if (!cv::imwrite(det_png, img)) return Fail(DataLossError(det_png + ": cannot write PNG"));
-      std::cout << "  detector:  " << model << " (" << (*det)->backend() << ") on frame " << mid << ": " << hands
-                << " hands (" << patient_hands << " the patient's), " << dets->size() - hands
-                << " bodies and beds -> " << det_png << hand_report << "\n";
-    }
-    std::cout
-              << "(the full positioning demo, with the pipeline and the simulated table, comes with the later issues)\n";
+    if (models.empty()) return;
+    // The runtime pipeline (gpos run) on the recording: detector, patient filter, landmarks, pose +
+    // gesture, ring centre, depth through the ring, scanner mm, tracks; the duty cycle on.
+    RunArgs ra;
+    ra.source = "recording:" + rec;
+    ra.out = out + "/pipeline";
+    ra.quiet = true;
+    ra.p.models_dir = models;
+    ra.p.threads = threads;
+    auto summary = RunPipelineOnSource(ra);
+    if (!summary.ok()) return Fail(summary.status());
+    const Json& j = *summary;
+    std::cout << "  pipeline:  " << j["frames"].get<int64_t>() << " frames, " << j["pipeline_runs"].get<int64_t>()
+              << " pipeline runs (" << j["mean_run_ms"].get<double>() << " ms each; the duty cycle saved "
+              << 100.0 * j["compute_saved_fraction"].get<double>() << " %)\n"
+              << "  OK seen on " << j["ok_frames"].get<int>() << " frames, " << j["ok_track_frames"].get<int>()
+              << " of them from track #" << j["ok_track"].get<int64_t>() << "\n";
+    if (j.contains("target_error_median_mm"))
+      std::cout << "  target (surface through the ring, scanner mm) vs truth: median error "
+                << j["target_error_median_mm"].get<double>() << " mm, p95 " << j["target_error_p95_mm"].get<double>()
+                << " mm over " << j["target_error_frames"].get<int64_t>() << " frames\n";
+    std::cout << "  outputs:   " << ra.out << "/annotated.avi, results.jsonl, keyframe.png, summary.json\n"
+              << "(the confirmation workflow and the simulated table come with the next issue)\n";
   });
 }
 

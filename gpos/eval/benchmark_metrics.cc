@@ -29,7 +29,11 @@ Json BenchmarkMetrics::ToJson() const {
               {"target_error_p95_mm", Opt(target_error_p95_mm)},
               {"target_error_max_mm", Opt(target_error_max_mm)},
               {"n_target_evaluated", n_target_evaluated},
-              {"n_no_target", n_no_target}};
+              {"n_no_target", n_no_target},
+              {"misses", Json{{"not_detected", miss_not_detected},
+                              {"marked_patient", miss_marked_patient},
+                              {"gesture", miss_gesture},
+                              {"not_estimated", miss_not_estimated}}}};
 }
 
 StatusOr<BenchmarkMetrics> ComputeBenchmarkMetrics(const std::vector<BenchmarkRecord>& records, double threshold) {
@@ -53,7 +57,18 @@ StatusOr<BenchmarkMetrics> ComputeBenchmarkMetrics(const std::vector<BenchmarkRe
     const bool positive = r.score >= threshold;
     if (r.okay) {
       ++m.n_okay;
-      if (!positive) continue;
+      if (!positive) {
+        if (!r.truth_hand_detected) {
+          ++m.miss_not_detected;
+        } else if (r.truth_hand_patient) {
+          ++m.miss_marked_patient;
+        } else if (!r.truth_hand_estimated) {
+          ++m.miss_not_estimated;
+        } else {
+          ++m.miss_gesture;
+        }
+        continue;
+      }
       ++tp;
       if (r.ring_px && r.truth_px) {
         sq.push_back((*r.ring_px - *r.truth_px).squaredNorm());

@@ -15,6 +15,10 @@
 //   target_error_median_mm / _p95_mm: |target - truth surface point| in scanner mm over the okay
 //                frames found that have a target from depth and a truth point (n_target_evaluated);
 //                n_no_target counts okay frames found whose best hand had no target.
+//   misses       why each okay frame was missed (score < T), from the hand detection whose box holds
+//                the truth ring centre: "not_detected" (none), "marked_patient" (it is the
+//                patient's by the association + bed rule), "gesture" (a technician hand whose OK
+//                score is under T), "not_estimated" (beyond max_hands).
 // Rates are null (std::nullopt) where their denominator is zero.
 //
 //   std::vector<BenchmarkRecord> recs = ...;  // one per frame
@@ -42,6 +46,9 @@ struct BenchmarkRecord {
   std::optional<Vec3d> target_mm;      // predicted target from depth, scanner frame
   std::optional<Vec3d> truth_target_mm;  // truth surface point through the ring, scanner frame
   std::string group;                   // e.g. lighting "dim" / gloves: per-group breakdown
+  // The hand detection at the truth ring centre (okay frames): whether there is one, and if so
+  // whether it is the patient's and whether it went through the hand models.
+  bool truth_hand_detected = false, truth_hand_patient = false, truth_hand_estimated = false;
 };
 
 struct BenchmarkMetrics {
@@ -51,6 +58,7 @@ struct BenchmarkMetrics {
   int n_okay_localized = 0;
   std::optional<double> target_error_median_mm, target_error_p95_mm, target_error_max_mm;
   int n_target_evaluated = 0, n_no_target = 0;
+  int miss_not_detected = 0, miss_marked_patient = 0, miss_gesture = 0, miss_not_estimated = 0;
   std::optional<RocCurve> roc;  // when both classes are present
   Json ToJson() const;          // without the curve
 };

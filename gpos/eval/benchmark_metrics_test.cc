@@ -54,7 +54,9 @@ TEST(BenchmarkMetricsTest, HandComputedSet) {
   // .4 beats 3 -> 10 / 12.
   EXPECT_NEAR(*m.auc, 10.0 / 12.0, 1e-12);
   EXPECT_FALSE(m.target_error_median_mm.has_value());
+  EXPECT_EQ(m.miss_not_detected, 1);  // the missed okay frame's hand was not marked detected
   const Json j = m.ToJson();
+  EXPECT_EQ(j["misses"]["not_detected"].get<int>(), 1);
   for (const char* k : {"det_rate", "tp_rate", "tn_rate", "rmse_px", "n_okay_localized", "auc",
                         "target_error_median_mm", "target_error_p95_mm"})
     EXPECT_TRUE(j.contains(k)) << k;
@@ -84,6 +86,24 @@ TEST(BenchmarkMetricsTest, TargetErrorOverFoundOkayFramesWithTruth) {
   EXPECT_DOUBLE_EQ(*m.target_error_max_mm, 20.0);
   EXPECT_FALSE(m.auc.has_value());  // one class only
   EXPECT_FALSE(m.tn_rate.has_value());
+}
+
+TEST(BenchmarkMetricsTest, MissesAreSplitByCause) {
+  std::vector<BenchmarkRecord> recs;
+  auto missed = [](bool det, bool patient, bool estimated) {
+    BenchmarkRecord r = Okay(0.2, {}, {});
+    r.truth_hand_detected = det;
+    r.truth_hand_patient = patient;
+    r.truth_hand_estimated = estimated;
+    return r;
+  };
+  recs = {missed(false, false, false), missed(true, true, false), missed(true, true, false),
+          missed(true, false, true), missed(true, false, false), Okay(0.9, {}, {})};
+  GPOS_ASSERT_OK_AND_ASSIGN(BenchmarkMetrics m, ComputeBenchmarkMetrics(recs));
+  EXPECT_EQ(m.miss_not_detected, 1);
+  EXPECT_EQ(m.miss_marked_patient, 2);
+  EXPECT_EQ(m.miss_gesture, 1);
+  EXPECT_EQ(m.miss_not_estimated, 1);
 }
 
 TEST(BenchmarkMetricsTest, BadInput) {

@@ -60,6 +60,15 @@ StatusOr<BenchmarkEvalResult> EvaluateBenchmark(const BenchmarkEvalOptions& a) {
     rec.score = r.max_ok_score;
     rec.truth_px = bf.center_px;
     if (bf.surface_scanner_m) rec.truth_target_mm = MetresToMm(*bf.surface_scanner_m);
+    if (bf.center_px) {
+      // The hand detection at the truth ring centre, best score first: why a miss was missed.
+      const HandResult* at = nullptr;
+      for (const HandResult& h : r.hands)
+        if (h.det.box.Contains(*bf.center_px, 3.0) && (!at || h.det.score > at->det.score)) at = &h;
+      rec.truth_hand_detected = at != nullptr;
+      rec.truth_hand_patient = at && at->det.is_patient;
+      rec.truth_hand_estimated = at && at->estimated;
+    }
     if (r.best_hand >= 0) {
       const HandResult& h = r.hands[r.best_hand];
       rec.ring_px = h.ring_px;

@@ -128,10 +128,19 @@ DepthReading ReadDepthAt(const cv::Mat& depth, const Vec2d& px, const DepthReadi
 
   std::vector<double> s;
   CollectDisc(depth, px, o.radius_px, &s, &r.n_disc);
+  if (o.exclude_nearer_than_mm) {
+    const double lim = *o.exclude_nearer_than_mm;
+    const size_t before = s.size();
+    s.erase(std::remove_if(s.begin(), s.end(), [lim](double d) { return d < lim; }), s.end());
+    r.n_excluded = static_cast<int>(before - s.size());
+  }
   r.n_valid = static_cast<int>(s.size());
-  r.valid_fraction = r.n_disc > 0 ? static_cast<double>(r.n_valid) / r.n_disc : 0.0;
+  const int n_considered = r.n_disc - r.n_excluded;
+  r.valid_fraction = n_considered > 0 ? static_cast<double>(r.n_valid) / n_considered : 0.0;
   if (r.valid_fraction < o.min_valid_fraction || r.n_valid < o.min_pixels) {
-    r.reason = Fmt("too few valid pixels (%g of %g)", r.n_valid, r.n_disc);
+    r.reason = o.exclude_nearer_than_mm
+                   ? Fmt("too few valid pixels (%g of %g, %g more on the hand)", r.n_valid, n_considered, r.n_excluded)
+                   : Fmt("too few valid pixels (%g of %g)", r.n_valid, r.n_disc);
     return r;
   }
   std::sort(s.begin(), s.end());

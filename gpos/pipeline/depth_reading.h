@@ -60,6 +60,10 @@ struct DepthReadingOptions {
   double max_spread_mm = 12.0;           // std of the inliers
   double min_depth_mm = 300.0;           // plausible range of the result
   double max_depth_mm = 6000.0;
+  // When set: readings nearer than this (mm) are the hand itself (its own depth + a margin, from
+  // MedianDepthAt on the ring keypoints) and are left out before everything above, neither valid
+  // nor holes (n_excluded); valid_fraction is then over the disc pixels that are not the hand.
+  std::optional<double> exclude_nearer_than_mm;
   // Ranges and orderings; the message names the field and its value.
   Status Validate() const;
 };
@@ -71,7 +75,8 @@ struct DepthReading {
   double valid_fraction = 0;      // valid px / disc px, in [0, 1]
   int n_used = 0;                 // inliers the depth was computed from
   int n_disc = 0;                 // pixels in the disc (inside the image or not)
-  int n_valid = 0;                // non-zero pixels in the disc
+  int n_valid = 0;                // non-zero pixels in the disc (the hand's excluded)
+  int n_excluded = 0;             // readings left out as the hand (exclude_nearer_than_mm)
   bool far_layer_chosen = false;  // two layers were seen and the far (surface) one was kept
   std::string reason;             // "" when valid, else why not
 };

@@ -37,6 +37,8 @@ Status PipelineOptions::Validate() const {
   if (!(detector_threshold > 0 && detector_threshold < 1))
     return InvalidArgumentError("pipeline: detector threshold must be in (0, 1), got " +
                                 std::to_string(detector_threshold));
+  if (!(hand_margin_mm >= 0 && hand_margin_mm < 200) || !(widen_fraction > 0 && widen_fraction <= 3))
+    return InvalidArgumentError("pipeline: need 0 <= hand margin < 200 mm and 0 < widen fraction <= 3");
   if (!(ok_threshold > 0 && ok_threshold < 1))
     return InvalidArgumentError("pipeline: OK threshold must be in (0, 1), got " +
                                 std::to_string(ok_threshold));
@@ -75,6 +77,8 @@ Json FrameResult::ToJson() const {
                         {"depth_mm", h.depth.depth_mm},
                         {"spread_mm", h.depth.spread_mm},
                         {"valid_fraction", h.depth.valid_fraction},
+                        {"widened", h.depth_widened},
+                        {"n_used", h.depth.n_used},
                         {"reason", h.depth.reason}};
       j["hand_height_mm"] = h.hand_height_mm ? Json(*h.hand_height_mm) : Json(nullptr);
       j["target_scanner_mm"] = OptVec(h.target_scanner_mm);
@@ -113,17 +117,31 @@ struct Pipeline::Impl {
 // Depth through the ring -> camera frame -> scanner frame, or the flagged fallback, or no target
 // with its reason.
 void Pipeline::Impl::Localize(const Frame& frame, HandResult* h) const {
-  DepthReadingOptions dopt = o.depth;
-  dopt.radius_px = RingDepthRadiusPx(h->ring_radius_px);
-  h->depth = ReadDepthAt(frame.depth, h->ring_px, dopt);
-  if (h->depth.valid) {
-    // The hand's own depth on its thumb / index ring keypoints: a real hand is above the surface
-    // seen through its ring, a photo or a hand lying flat is not (SAFETY.md rules 7-8).
+  // The hand's own depth on its thumb / index ring keypoints: the fingers are left out of the
+  // surface reading, and a real hand is above the surface seen through its ring, a photo or a hand
+  // lying flat is not (SAFETY.md rules 7-8).
+  if (frame.has_depth()) {
     std::vector<Vec2d> ring_pts;
     for (int k : RingLoopKeypoints()) ring_pts.push_back(h->est.keypoints_frame_px[k]);
-    if (auto hand_depth = MedianDepthAt(frame.depth, ring_pts, 1))
-      h->hand_height_mm = h->depth.depth_mm - *hand_depth;
+    h->hand_depth_mm = MedianDepthAt(frame.depth, ring_pts, 1);
   }
+  DepthReadingOptions dopt = o.depth;
+  dopt.radius_px = RingDepthRadiusPx(h->ring_radius_px);
+  if (h->hand_depth_mm) dopt.exclude_nearer_than_mm = *h->hand_depth_mm + o.hand_margin_mm;
+  h->depth = ReadDepthAt(frame.depth, h->ring_px, dopt);
+  if (!h->depth.valid && h->hand_depth_mm && frame.has_depth()) {
+    DepthReadingOptions wide = dopt;
+    wide.radius_px = std::clamp(o.widen_fraction * h->ring_radius_px, 4.0, 20.0);
+    // Most of the wide disc is fingers and the holes along their edges: a few agreeing surface
+    // readings (min_pixels, spread, MAD) are enough there.
+    wide.min_valid_fraction = std::min(dopt.min_valid_fraction, 0.1);
+    DepthReading w = ReadDepthAt(frame.depth, h->ring_px, wide);
+    if (w.valid) {
+      h->depth = w;
+      h->depth_widened = true;
+    }
+  }
+  if (h->depth.valid && h->hand_depth_mm) h->hand_height_mm = h->depth.depth_mm - *h->hand_depth_mm;
   if (!geometry) {
     h->no_target_reason = "no calibration (T_scanner_camera unknown)";
     return;

@@ -51,12 +51,19 @@ struct PipelineOptions {
   std::string models_dir = "models";  // manifest.json + detector / landmarks / pose
   std::string backend = "opencv";     // opencv (ONNX, real-time) | torch (checkpoints, debugging)
   bool verify_checksums = true;       // models must match manifest.json's sha256
-  int threads = 1;                    // backend threads per network
+  int threads = 2;                    // backend threads per network (2: both cores of the target; bench pipeline)
   float detector_threshold = 0.3f;    // detection score to keep a hand / body / bed
   double ok_threshold = 0.5;          // OK probability for "OK" (the paper's T)
   int max_hands = 8;  // technician hands through the hand models per frame, best first
   // The depth disc's radius is set per hand from its ring (RingDepthRadiusPx: inside the hole).
+  // Readings nearer than the hand's own depth (on its ring keypoints) + hand_margin_mm are the
+  // fingers and are left out. When the disc inside the hole has too few readings (structured-light
+  // sensors leave holes along every finger edge), the surface is read again on a disc of the whole
+  // ring's radius (x widen_fraction, 4-20 px), the hand still left out: the body surface varies by
+  // millimetres over a ring's width. HandResult::depth_widened says which one was used.
   DepthReadingOptions depth;
+  double hand_margin_mm = 12.0;
+  double widen_fraction = 1.0;
   // Documented fallback when the depth through the ring is missing or doubtful: the ray through the
   // ring centre meets the horizontal plane y = fallback_plane_y_mm of the scanner frame (e.g. the
   // coil or table surface known from calibration). Off by default; a target from it is flagged
@@ -78,6 +85,8 @@ struct HandResult {
   Vec2d ring_px_smoothed = Vec2d::Zero();  // track-smoothed (== ring_px without tracking)
   double ring_radius_px = 0;               // mean distance of the ring loop keypoints to the centre
   DepthReading depth;                      // through the ring
+  bool depth_widened = false;              // read on the wider disc (see PipelineOptions)
+  std::optional<double> hand_depth_mm;     // median depth on the ring keypoints (the fingers)
   std::optional<double> hand_height_mm;   // surface depth - depth on the thumb/index ring keypoints
   std::optional<Vec3d> target_camera_mm;  // surface point through the ring, camera frame
   std::optional<Vec3d> target_scanner_mm;  // the same in the scanner frame

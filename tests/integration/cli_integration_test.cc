@@ -1,9 +1,11 @@
 // The gpos command line as a user runs it: help, version, the simulate commands, and bad input
 // (clear message, exit code 2, nothing left that looks complete).
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 
+#include "gpos/core/json.h"
 #include "gpos/testing/status_matchers.h"
 
 namespace {
@@ -36,7 +38,7 @@ TEST(CliTest, HelpShowsEveryCommandWithExamples) {
   for (const char* c : {"simulate", "record", "version", "demo", "Examples"}) EXPECT_THAT(r.out, HasSubstr(c));
   for (const char* sub : {"simulate scenario", "simulate dataset", "simulate preview", "record", "demo",
                           "train detector", "train landmarks", "train pose", "train gesture", "eval detector",
-                          "eval hands", "export", "bench models"}) {
+                          "eval hands", "eval benchmark", "export", "bench models", "bench pipeline", "run"}) {
     CliRun h = Gpos(std::string(sub) + " --help");
     EXPECT_EQ(h.code, 0) << sub;
     EXPECT_THAT(h.out, HasSubstr("Example")) << sub;
@@ -60,6 +62,41 @@ TEST(CliTest, HandCommandsNameBadInput) {
   CliRun h = Gpos("train landmarks --help");
   for (const char* o : {"--no-low-res-low-light", "--no-rotation", "--no-gloves", "--rotation-deg", "--input-size"})
     EXPECT_THAT(h.out, HasSubstr(o));
+}
+
+TEST(CliTest, RunOnTheIdleRoomSavesComputeAndWritesItsOutputs) {
+  // The idle scenario (no technician for 10 s): the duty cycle runs the pipeline on 1 frame in 6.
+  TempDir dir;
+  const std::string out = dir.str() + "/idle";
+  const char* src = std::getenv("GPOS_SOURCE_DIR");
+  const std::string models = std::string(src ? src : ".") + "/models";
+  CliRun r = Gpos("run --source 'sim:idle?seed=2' --limit 90 --quiet --models " + models + " --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* f : {"annotated.avi", "results.jsonl", "summary.json"}) EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  auto summary = gpos::ReadJsonFile(out + "/summary.json");
+  ASSERT_TRUE(summary.ok());
+  EXPECT_EQ((*summary)["frames"].get<int>(), 90);
+  EXPECT_EQ((*summary)["pipeline_runs"].get<int>(), 15);
+  EXPECT_NEAR((*summary)["compute_saved_fraction"].get<double>(), 5.0 / 6.0, 1e-9);
+  EXPECT_EQ((*summary)["ok_frames"].get<int>(), 0);
+}
+
+TEST(CliTest, PipelineCommandsNameBadInput) {
+  CliRun r = Gpos("run --source sim:no_such_scenario --quiet");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("no_such_scenario"));
+  r = Gpos("run --source openni2: --quiet");
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("openni2"));
+  r = Gpos("run --source sim:ok_hold --models /nonexistent/models --quiet");
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("/nonexistent/models"));
+  r = Gpos("eval benchmark --data /nonexistent/bench --quiet");
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("/nonexistent/bench"));
+  r = Gpos("bench pipeline --hands 9");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("--hands"));
 }
 
 TEST(CliTest, Version) {
