@@ -107,7 +107,8 @@ Status RunEvalBenchmark(const BenchmarkArgs& a) {
   if (!a.json.empty()) GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, r.summary));
   if (!a.roc.empty()) {
     if (!r.metrics.roc) return FailedPreconditionError("eval benchmark: --roc needs both okay and non-okay frames");
-    GPOS_RETURN_IF_ERROR(eval::WriteRocPng(a.roc, *r.metrics.roc, "OK gesture, image level: " + a.e.data,
+    const std::string name = std::filesystem::path(a.e.data).lexically_normal().filename().string();
+    GPOS_RETURN_IF_ERROR(eval::WriteRocPng(a.roc, *r.metrics.roc, "OK, image level: " + name,
                                            a.e.pipeline.ok_threshold));
     std::cerr << "wrote " << a.roc << "\n";
   }

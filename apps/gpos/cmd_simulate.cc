@@ -245,6 +245,7 @@ void AddDemoCommand(CLI::App& app) {
     ra.source = "recording:" + rec;
     ra.out = out + "/pipeline";
     ra.quiet = true;
+    ra.print_summary = false;
     ra.p.models_dir = models;
     ra.p.threads = threads;
     auto summary = RunPipelineOnSource(ra);

@@ -217,7 +217,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     summary["target_error_p95_mm"] = es.p95;
     summary["target_error_frames"] = es.count;
   }
-  if (!a.quiet) std::cerr << "summary: " << summary.dump() << "\n";
+  if (a.print_summary) std::cerr << "summary: " << summary.dump() << "\n";
   if (!a.out.empty()) {
     GPOS_RETURN_IF_ERROR(WriteJsonFile(a.out + "/summary.json", summary));
     if (!keyframe.empty() && !cv::imwrite(a.out + "/keyframe.png", keyframe))

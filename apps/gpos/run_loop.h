@@ -21,7 +21,8 @@ struct RunArgs {
   int limit = -1;
   bool realtime = false;
   bool no_duty_cycle = false;
-  bool quiet = false;
+  bool quiet = false;          // no per-frame lines
+  bool print_summary = true;   // the summary line on stderr at the end
   double fps = 30.0;  // annotated video
   pipeline::PipelineOptions p;
   workflow::DutyCycleOptions duty;

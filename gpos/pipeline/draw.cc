@@ -30,12 +30,12 @@ void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
       Text(img, h.track_id > 0 ? "patient #" + std::to_string(h.track_id) : "patient", top, cv::Scalar(0, 140, 255));
       continue;
     }
-    char label[64];
+    char label[64] = "";
+    const std::string id = h.track_id > 0 ? "#" + std::to_string(h.track_id) + " " : "";
     if (h.estimated)
-      std::snprintf(label, sizeof(label), "#%lld OK %.2f", static_cast<long long>(h.track_id),
-                    h.est.ok_prob);
+      std::snprintf(label, sizeof(label), "%sOK %.2f", id.c_str(), h.est.ok_prob);
     else
-      std::snprintf(label, sizeof(label), "#%lld", static_cast<long long>(h.track_id));
+      std::snprintf(label, sizeof(label), "%s", id.c_str());
     const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
     Text(img, label, top, ok ? cv::Scalar(0, 255, 0) : cv::Scalar(220, 220, 220));
     if (!h.estimated) continue;

@@ -56,6 +56,7 @@ Json FrameResult::ToJson() const {
   Json hands_json = Json::array();
   for (const HandResult& h : hands) {
     Json j{{"track_id", h.track_id},
+           {"body_index", h.det.body_index},  // "index" in bodies_and_bed
            {"score", h.det.score},
            {"box", Json{h.det.box.x0, h.det.box.y0, h.det.box.x1, h.det.box.y1}},
            {"angle_deg", h.det.angle_deg},
@@ -88,6 +89,16 @@ Json FrameResult::ToJson() const {
     }
     hands_json.push_back(j);
   }
+  Json others = Json::array();  // bodies and the bed
+  for (size_t i = 0; i < detections.size(); ++i) {
+    const detector::Detection& d = detections[i];
+    if (d.category == 1) continue;
+    others.push_back(Json{{"index", i},
+                          {"category", d.category == 2 ? "body" : "bed"},
+                          {"score", d.score},
+                          {"box", Json{d.box.x0, d.box.y0, d.box.x1, d.box.y1}},
+                          {"patient", d.is_patient}});
+  }
   Json stages = Json::object();
   for (const auto& [k, v] : stage_ms) stages[k] = std::round(v * 1000) / 1000;
   return Json{{"frame", frame_id},
@@ -99,6 +110,7 @@ Json FrameResult::ToJson() const {
               {"best_hand", best_hand},
               {"max_ok_score", max_ok_score},
               {"hands", hands_json},
+              {"bodies_and_bed", others},
               {"stage_ms", stages}};
 }
 
