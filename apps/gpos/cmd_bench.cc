@@ -78,8 +78,8 @@ Status RunBenchModels(const BenchArgs& a) {
     }
     out["models"].push_back(model);
   }
-  // The per-hand stages (landmarks + pose + gesture heads) as the pipeline runs them: one thread,
-  // K hands of a 640x480 frame cropped and batched through each network.
+  // The per-hand stages (landmarks + pose + gesture heads) as the pipeline runs them: K hands of a
+  // 640x480 frame cropped and batched through each network, on each backend with 1 and 2 threads.
   const Json* lm = nullptr;
   const Json* pose = nullptr;
   const Json& entries = manifest["models"];  // pointers below point into the manifest itself
@@ -88,38 +88,44 @@ Status RunBenchModels(const BenchArgs& a) {
     if (e.value("task", "") == "pose") pose = &e;
   }
   if (lm && pose) {
-    hands::HandModelsOptions o;
-    o.landmarks_path = (fs::path(a.models) / (*lm)["files"]["onnx"]["path"].get<std::string>()).string();
-    o.landmarks_sha256 = (*lm)["files"]["onnx"]["sha256"].get<std::string>();
-    o.pose_path = (fs::path(a.models) / (*pose)["files"]["onnx"]["path"].get<std::string>()).string();
-    o.pose_sha256 = (*pose)["files"]["onnx"]["sha256"].get<std::string>();
-    o.threads = 1;
-    GPOS_ASSIGN_OR_RETURN(auto m, hands::HandModels::Create(o));
     cv::Mat frame(480, 640, CV_8UC3);
     cv::RNG rng(2);
     rng.fill(frame, cv::RNG::UNIFORM, 0, 256);
     Json model = {{"name", "hands"}, {"task", "landmarks + pose + gesture"}, {"runs", Json::array()}};
-    for (int k : {1, 2, 4, 8}) {
-      std::vector<double> ms;
-      for (int i = 0; i < a.warmup + a.iterations; ++i) {
-        const auto t0 = std::chrono::steady_clock::now();
-        std::vector<hands::HandCropInput> in;
-        for (int h = 0; h < k; ++h)
-          in.push_back(hands::CropHand(frame, Box2d::FromXywh(60 + 60 * h, 200, 42, 42), 15.0 * h, m->input_size()));
-        GPOS_RETURN_IF_ERROR(m->Run(in).status());
-        const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        if (i >= a.warmup) ms.push_back(t);
+    for (const char* kind : {"onnx", "pt"}) {
+      if (!(*lm)["files"].contains(kind) || !(*pose)["files"].contains(kind)) continue;
+      for (int threads : {1, 2}) {
+        hands::HandModelsOptions o;
+        o.landmarks_path = (fs::path(a.models) / (*lm)["files"][kind]["path"].get<std::string>()).string();
+        o.landmarks_sha256 = (*lm)["files"][kind]["sha256"].get<std::string>();
+        o.pose_path = (fs::path(a.models) / (*pose)["files"][kind]["path"].get<std::string>()).string();
+        o.pose_sha256 = (*pose)["files"][kind]["sha256"].get<std::string>();
+        o.threads = threads;
+        GPOS_ASSIGN_OR_RETURN(auto m, hands::HandModels::Create(o));
+        for (int k : {1, 2, 4, 8}) {
+          std::vector<double> ms;
+          for (int i = 0; i < a.warmup + a.iterations; ++i) {
+            const auto t0 = std::chrono::steady_clock::now();
+            std::vector<hands::HandCropInput> in;
+            for (int h = 0; h < k; ++h)
+              in.push_back(hands::CropHand(frame, Box2d::FromXywh(60 + 60 * h, 200, 42, 42), 15.0 * h, m->input_size()));
+            GPOS_RETURN_IF_ERROR(m->Run(in).status());
+            const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+            if (i >= a.warmup) ms.push_back(t);
+          }
+          GPOS_ASSIGN_OR_RETURN(Json r, Percentiles(ms));
+          r["backend"] = m->backend();
+          r["threads"] = threads;
+          r["hands"] = k;
+          r["batch"] = k;
+          r["per_hand_median_ms"] = r["median_ms"].get<double>() / k;
+          r["input"] = std::to_string(m->input_size()) + " px aligned crops";
+          std::cout << "hands  " << m->backend() << "  threads " << threads << "  " << k << " hand(s)  median "
+                    << r["median_ms"].get<double>() << " ms  p99 " << r["p99_ms"].get<double>() << " ms  per hand "
+                    << r["per_hand_median_ms"].get<double>() << " ms\n";
+          model["runs"].push_back(r);
+        }
       }
-      GPOS_ASSIGN_OR_RETURN(Json r, Percentiles(ms));
-      r["backend"] = "opencv";
-      r["threads"] = 1;
-      r["hands"] = k;
-      r["per_hand_median_ms"] = r["median_ms"].get<double>() / k;
-      r["input"] = std::to_string(m->input_size()) + " px aligned crops";
-      std::cout << "hands  opencv  threads 1  " << k << " hand(s)  median " << r["median_ms"].get<double>()
-                << " ms  p99 " << r["p99_ms"].get<double>() << " ms  per hand " << r["per_hand_median_ms"].get<double>()
-                << " ms\n";
-      model["runs"].push_back(r);
     }
     out["models"].push_back(model);
   }
