@@ -1,0 +1,536 @@
+// gpos/workflow/confirmation.cc: the confirmation state machine on injected time.
+#include "gpos/workflow/confirmation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace gpos::workflow {
+namespace {
+
+int64_t ToMicros(double s) { return std::llround(s * 1e6); }
+
+Json VecJson(const Vec3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+Json HandEvidence(const HandCandidate& h, FrameId frame) {
+  Json j{{"frame", frame},
+         {"track", h.track_id},
+         {"technician", h.technician},
+         {"ok", h.ok},
+         {"ok_score", h.ok_score},
+         {"target_from_depth", h.target_from_depth},
+         {"depth_valid_fraction", h.depth_valid_fraction}};
+  j["target_scanner_mm"] = h.target_scanner_mm ? VecJson(*h.target_scanner_mm) : Json();
+  j["hand_height_mm"] = h.hand_height_mm ? Json(*h.hand_height_mm) : Json();
+  return j;
+}
+
+// Adds the keys of b to a (a must be an object or null).
+Json Merge(Json a, const Json& b) {
+  if (!a.is_object()) a = Json::object();
+  if (b.is_object())
+    for (auto it = b.begin(); it != b.end(); ++it) a[it.key()] = it.value();
+  return a;
+}
+
+}  // namespace
+
+const char* EnableModeName(EnableMode m) { return m == EnableMode::kHold ? "hold" : "trigger"; }
+
+StatusOr<EnableMode> ParseEnableMode(const std::string& s) {
+  if (s == "hold") return EnableMode::kHold;
+  if (s == "trigger") return EnableMode::kTrigger;
+  return InvalidArgumentError("motion enable mode must be 'hold' or 'trigger', got '" + s + "'");
+}
+
+const char* StateName(State s) {
+  switch (s) {
+    case State::kIdle:
+      return "idle";
+    case State::kPending:
+      return "pending";
+    case State::kConfirmed:
+      return "confirmed";
+    case State::kWarning:
+      return "warning";
+    case State::kMoving:
+      return "moving";
+    case State::kDone:
+      return "done";
+    case State::kCancelled:
+      return "cancelled";
+    case State::kFault:
+      return "fault";
+  }
+  return "fault";
+}
+
+const char* DecisionKindName(Decision::Kind k) {
+  switch (k) {
+    case Decision::Kind::kNone:
+      return "none";
+    case Decision::Kind::kStartMotion:
+      return "start_motion";
+    case Decision::Kind::kStop:
+      return "stop";
+  }
+  return "stop";
+}
+
+bool Decision::has_event(const std::string& kind) const {
+  return std::any_of(events.begin(), events.end(),
+                     [&](const WorkflowEvent& e) { return e.kind == kind; });
+}
+
+Status ConfirmationOptions::Validate() const {
+  std::ostringstream os;
+  auto finite = [](double v) { return std::isfinite(v); };
+  if (!(finite(hold_s) && hold_s > 0 && hold_s <= 60))
+    os << "hold_s must be in (0, 60], got " << hold_s;
+  else if (max_gap_frames < 0 || max_gap_frames > 30)
+    os << "max_gap_frames must be in [0, 30], got " << max_gap_frames;
+  else if (!(finite(max_spread_mm) && max_spread_mm > 0))
+    os << "max_spread_mm must be finite and > 0, got " << max_spread_mm;
+  else if (!(ok_threshold > 0 && ok_threshold <= 1))
+    os << "ok_threshold must be in (0, 1], got " << ok_threshold;
+  else if (!(finite(min_hand_height_mm) && min_hand_height_mm >= 0))
+    os << "min_hand_height_mm must be finite and >= 0, got " << min_hand_height_mm;
+  else if (!(min_depth_valid_fraction >= 0 && min_depth_valid_fraction <= 1))
+    os << "min_depth_valid_fraction must be in [0, 1], got " << min_depth_valid_fraction;
+  else if (!(finite(warning_s) && warning_s >= 1.0))
+    os << "warning_s must be finite and >= 1.0 (SAFETY.md rule 13), got " << warning_s;
+  else if (!(finite(rearm_clear_s) && rearm_clear_s >= 0))
+    os << "rearm_clear_s must be finite and >= 0, got " << rearm_clear_s;
+  else if (!(finite(max_frame_age_s) && max_frame_age_s > 0))
+    os << "max_frame_age_s must be finite and > 0, got " << max_frame_age_s;
+  else
+    return OkStatus();
+  return InvalidArgumentError("ConfirmationOptions: " + os.str());
+}
+
+Json ConfirmationOptions::ToJson() const {
+  return Json{{"hold_s", hold_s},
+              {"max_gap_frames", max_gap_frames},
+              {"max_spread_mm", max_spread_mm},
+              {"ok_threshold", ok_threshold},
+              {"min_hand_height_mm", min_hand_height_mm},
+              {"min_depth_valid_fraction", min_depth_valid_fraction},
+              {"warning_s", warning_s},
+              {"rearm_clear_s", rearm_clear_s},
+              {"max_frame_age_s", max_frame_age_s},
+              {"enable", EnableModeName(enable)}};
+}
+
+Json MotionRequest::ToJson() const {
+  return Json{{"target_scanner_mm", VecJson(target_scanner_mm)},
+              {"track", track_id},
+              {"dwell_s", dwell_s},
+              {"spread_mm", spread_mm},
+              {"confirmed_at_us", confirmed_at.us},
+              {"frame", frame},
+              {"samples", samples}};
+}
+
+StatusOr<ConfirmationMachine> ConfirmationMachine::Create(const ConfirmationOptions& options) {
+  GPOS_RETURN_IF_ERROR(options.Validate());
+  return ConfirmationMachine(options);
+}
+
+ConfirmationMachine::ConfirmationMachine(const ConfirmationOptions& options)
+    : options_(options),
+      hold_us_(ToMicros(options.hold_s)),
+      warning_us_(ToMicros(options.warning_s)),
+      rearm_us_(ToMicros(options.rearm_clear_s)),
+      max_frame_age_us_(ToMicros(options.max_frame_age_s)) {}
+
+void ConfirmationMachine::AddSink(EventSink* sink) {
+  if (sink) sinks_.push_back(sink);
+}
+
+std::optional<int64_t> ConfirmationMachine::track() const {
+  if (state_ == State::kPending) return dwell_track_;
+  if (request_) return request_->track_id;
+  return std::nullopt;
+}
+
+bool ConfirmationMachine::IsOk(const HandCandidate& h) const {
+  return h.ok && std::isfinite(h.ok_score) && h.ok_score >= options_.ok_threshold;
+}
+
+std::string ConfirmationMachine::Ineligibility(const HandCandidate& h) const {
+  if (!h.target_scanner_mm) return "no target";
+  if (!h.target_from_depth) return "plane fallback target";
+  if (!h.target_scanner_mm->allFinite()) return "target not finite";
+  if (!(h.depth_valid_fraction >= options_.min_depth_valid_fraction)) return "depth invalid";
+  if (!h.hand_height_mm || !std::isfinite(*h.hand_height_mm)) return "hand height unknown";
+  if (*h.hand_height_mm < options_.min_hand_height_mm) return "flat hand";
+  return "";
+}
+
+void ConfirmationMachine::Emit(Decision& d, Timestamp t, const std::string& kind,
+                               const std::string& reason, Json evidence) {
+  d.events.push_back(WorkflowEvent{t, kind, reason, std::move(evidence), StateName(state_)});
+}
+
+Decision ConfirmationMachine::Finish(Decision d) {
+  for (const WorkflowEvent& e : d.events)
+    for (EventSink* s : sinks_) s->OnEvent(e);
+  return d;
+}
+
+void ConfirmationMachine::Refuse(Decision& d, Timestamp t, const std::string& reason,
+                                 Json evidence) {
+  if (reason == last_refusal_) return;
+  last_refusal_ = reason;
+  Emit(d, t, "refused", reason, std::move(evidence));
+}
+
+double ConfirmationMachine::Spread() const {
+  if (samples_.empty()) return 0;
+  const Vec3d mean = sum_mm_ / static_cast<double>(samples_.size());
+  double spread = 0;
+  for (const Sample& s : samples_) spread = std::max(spread, (s.target_mm - mean).norm());
+  return spread;
+}
+
+Json ConfirmationMachine::DwellEvidence(Timestamp t) const {
+  Json j{{"track", dwell_track_},
+         {"dwell_s", SecondsBetween(dwell_since_, t)},
+         {"samples", samples_.size()},
+         {"spread_mm", Spread()}};
+  if (!samples_.empty())
+    j["mean_target_scanner_mm"] = VecJson(sum_mm_ / static_cast<double>(samples_.size()));
+  return j;
+}
+
+// ---- the dwell ----------------------------------------------------------------------------------
+
+void ConfirmationMachine::TryStart(Decision& d, const WorkflowObservation& obs,
+                                   const std::vector<const HandCandidate*>& ok_hands,
+                                   bool patient_ok) {
+  if (ok_hands.empty()) {
+    if (patient_ok)
+      Refuse(d, obs.t, "patient hand", Json{{"frame", obs.frame}});
+    else
+      last_refusal_.clear();
+    return;
+  }
+  if (ok_hands.size() >= 2) {
+    Json tracks = Json::array();
+    for (const HandCandidate* h : ok_hands) tracks.push_back(h->track_id);
+    Refuse(d, obs.t, "one operator only", Json{{"frame", obs.frame}, {"tracks", tracks}});
+    return;
+  }
+  const HandCandidate& h = *ok_hands.front();
+  const std::string why = Ineligibility(h);
+  if (!why.empty()) {
+    Refuse(d, obs.t, why, HandEvidence(h, obs.frame));
+    return;
+  }
+  StartDwell(d, obs, h);
+}
+
+void ConfirmationMachine::StartDwell(Decision& d, const WorkflowObservation& obs,
+                                     const HandCandidate& h) {
+  state_ = State::kPending;
+  dwell_track_ = h.track_id;
+  dwell_since_ = obs.t;
+  last_ok_frame_ = obs.frame;
+  samples_.assign(1, Sample{obs.t, obs.frame, *h.target_scanner_mm, h.ok_score});
+  sum_mm_ = *h.target_scanner_mm;
+  last_refusal_.clear();
+  Emit(d, obs.t, "pending", "",
+       Merge(HandEvidence(h, obs.frame), Json{{"hold_s", options_.hold_s}}));
+}
+
+void ConfirmationMachine::CancelDwell(Decision& d, Timestamp t, const std::string& reason,
+                                      const Json& evidence) {
+  Json ev = Merge(DwellEvidence(t), evidence);
+  state_ = State::kIdle;
+  samples_.clear();
+  sum_mm_ = Vec3d::Zero();
+  last_refusal_ = reason;  // a refusal for the same reason in the same call would repeat it
+  Emit(d, t, "cancelled", reason, std::move(ev));
+}
+
+void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& obs,
+                                        const std::vector<const HandCandidate*>& ok_hands,
+                                        bool patient_ok) {
+  const Json frame_ev{{"frame", obs.frame}};
+  if (ok_hands.size() >= 2) {
+    Json tracks = Json::array();
+    for (const HandCandidate* h : ok_hands) tracks.push_back(h->track_id);
+    CancelDwell(d, obs.t, "one operator only", Merge(frame_ev, Json{{"tracks", tracks}}));
+    return;
+  }
+  const HandCandidate* mine = nullptr;
+  for (const HandCandidate& h : obs.hands)
+    if (h.track_id == dwell_track_) {
+      mine = &h;
+      break;
+    }
+  if (mine && !(mine->technician && IsOk(*mine))) {
+    CancelDwell(d, obs.t, "withdrawn",
+                Merge(HandEvidence(*mine, obs.frame), Json{{"cause", "score"}}));
+    TryStart(d, obs, ok_hands, patient_ok);
+    return;
+  }
+  if (!mine) {
+    if (!ok_hands.empty()) {
+      CancelDwell(d, obs.t, "interrupted",
+                  Merge(frame_ev, Json{{"cause", "track"}, {"new_track", ok_hands[0]->track_id}}));
+      TryStart(d, obs, ok_hands, patient_ok);
+      return;
+    }
+    const FrameId missed = obs.frame - last_ok_frame_;
+    if (missed > options_.max_gap_frames)
+      CancelDwell(d, obs.t, "withdrawn",
+                  Merge(frame_ev, Json{{"cause", "gap"}, {"missed_frames", missed}}));
+    return;  // else a tolerated gap
+  }
+  const FrameId missed = obs.frame - last_ok_frame_ - 1;
+  if (missed > options_.max_gap_frames) {
+    CancelDwell(d, obs.t, "withdrawn",
+                Merge(frame_ev, Json{{"cause", "gap"}, {"missed_frames", missed}}));
+    TryStart(d, obs, ok_hands, patient_ok);
+    return;
+  }
+  const std::string why = Ineligibility(*mine);
+  if (!why.empty()) {
+    CancelDwell(d, obs.t, why, HandEvidence(*mine, obs.frame));
+    TryStart(d, obs, ok_hands, patient_ok);
+    return;
+  }
+  samples_.push_back(Sample{obs.t, obs.frame, *mine->target_scanner_mm, mine->ok_score});
+  sum_mm_ += *mine->target_scanner_mm;
+  const double spread = Spread();
+  if (spread > options_.max_spread_mm) {
+    CancelDwell(d, obs.t, "hold still",
+                Merge(frame_ev, Json{{"max_spread_mm", options_.max_spread_mm}}));
+    TryStart(d, obs, ok_hands, patient_ok);  // a new dwell from this frame
+    return;
+  }
+  last_ok_frame_ = obs.frame;
+  if (obs.t.us - dwell_since_.us >= hold_us_) Confirm(d, obs);
+}
+
+void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
+  MotionRequest r;
+  r.target_scanner_mm = sum_mm_ / static_cast<double>(samples_.size());
+  r.track_id = dwell_track_;
+  r.dwell_s = SecondsBetween(dwell_since_, obs.t);
+  r.spread_mm = Spread();
+  r.confirmed_at = obs.t;
+  r.frame = obs.frame;
+  r.samples = static_cast<int>(samples_.size());
+  double min_score = 1.0;
+  for (const Sample& s : samples_) min_score = std::min(min_score, s.ok_score);
+  request_ = r;
+  state_ = State::kConfirmed;
+  Emit(d, obs.t, "confirmed", "",
+       Merge(r.ToJson(),
+             Json{{"first_frame", samples_.front().frame}, {"min_ok_score", min_score}}));
+  samples_.clear();
+  sum_mm_ = Vec3d::Zero();
+  state_ = State::kWarning;
+  warning_since_ = obs.t;
+  start_sent_ = false;
+  last_enable_frame_ = obs.frame;
+  Emit(d, obs.t, "warning", "",
+       Json{{"warning_s", options_.warning_s}, {"enable", EnableModeName(options_.enable)}});
+}
+
+// ---- after confirmation ------------------------------------------------------------------------
+
+void ConfirmationMachine::StopRequest(Decision& d, Timestamp t, State to, const std::string& reason,
+                                      const Json& evidence) {
+  if (d.kind != Decision::Kind::kStop) {
+    d.kind = Decision::Kind::kStop;
+    d.request.reset();
+    d.reason = reason;
+  }
+  const State from = state_;
+  if (from != State::kFault) state_ = to;
+  samples_.clear();
+  sum_mm_ = Vec3d::Zero();
+  Json ev = Merge(Json{{"from", StateName(from)}}, evidence);
+  if (request_) ev["request"] = request_->ToJson();
+  Emit(d, t, "stop", reason, ev);
+  if (from != State::kFault || to == State::kFault)
+    Emit(d, t, state_ == State::kFault ? "fault" : "cancelled", reason, ev);
+}
+
+void ConfirmationMachine::MaybeStartMotion(Decision& d, Timestamp t) {
+  if (state_ != State::kWarning || start_sent_ || !request_) return;
+  if (t.us - warning_since_.us < warning_us_) return;
+  start_sent_ = true;
+  d.kind = Decision::Kind::kStartMotion;
+  d.request = request_;
+  Emit(d, t, "start_motion", "",
+       Merge(request_->ToJson(), Json{{"warning_s", SecondsBetween(warning_since_, t)}}));
+}
+
+// ---- inputs -------------------------------------------------------------------------------------
+
+Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
+  Decision d;
+  std::string bad;
+  if (last_frame_ && obs.frame <= *last_frame_)
+    bad = "frame id not increasing";
+  else if (last_frame_t_ && obs.t <= *last_frame_t_)
+    bad = "timestamp not increasing";
+  else if (!obs.camera_healthy)
+    bad = "camera unhealthy";
+  // Always follow the stream, so that one bad frame (a camera restart) is not bad forever.
+  last_frame_ = obs.frame;
+  last_frame_t_ = obs.t;
+  if (!bad.empty()) {
+    clear_since_ = obs.t;  // blind: the hand may be up unseen
+    const Json ev{{"frame", obs.frame}};
+    if (state_ == State::kPending) {
+      CancelDwell(d, obs.t, bad, ev);
+    } else if (state_ == State::kWarning || state_ == State::kMoving) {
+      StopRequest(d, obs.t, State::kCancelled, bad, ev);
+    }
+    return Finish(std::move(d));
+  }
+  last_good_frame_t_ = obs.t;
+
+  std::vector<const HandCandidate*> ok_hands;  // technician hands showing OK
+  bool patient_ok = false;
+  for (const HandCandidate& h : obs.hands) {
+    if (!IsOk(h)) continue;
+    if (h.technician)
+      ok_hands.push_back(&h);
+    else
+      patient_ok = true;
+  }
+  if (!ok_hands.empty()) clear_since_ = obs.t;
+  const bool clear = ok_hands.empty() && obs.t.us - clear_since_.us >= rearm_us_;
+
+  switch (state_) {
+    case State::kIdle:
+      if (!armed_) {
+        if (clear) {
+          armed_ = true;
+          last_refusal_.clear();
+          Emit(d, obs.t, "rearmed", "", Json{{"frame", obs.frame}});
+        } else if (!ok_hands.empty()) {
+          Refuse(d, obs.t, "lower the hand first", Json{{"frame", obs.frame}});
+        }
+        break;
+      }
+      TryStart(d, obs, ok_hands, patient_ok);
+      break;
+    case State::kPending:
+      ContinueDwell(d, obs, ok_hands, patient_ok);
+      break;
+    case State::kWarning:
+    case State::kMoving:
+      if (options_.enable == EnableMode::kHold) {
+        bool seen = false;
+        for (const HandCandidate& h : obs.hands)
+          seen = seen || (h.track_id == request_->track_id && h.technician && IsOk(h));
+        if (seen) {
+          last_enable_frame_ = obs.frame;
+        } else if (obs.frame - last_enable_frame_ > options_.max_gap_frames) {
+          StopRequest(d, obs.t, State::kCancelled, "enable lost",
+                      Json{{"frame", obs.frame}, {"last_enable_frame", last_enable_frame_}});
+          break;
+        }
+      }
+      MaybeStartMotion(d, obs.t);
+      break;
+    case State::kDone:
+      if (clear) {
+        state_ = State::kIdle;
+        armed_ = true;
+        last_refusal_.clear();
+        Emit(d, obs.t, "rearmed", "", Json{{"frame", obs.frame}});
+      }
+      break;
+    case State::kConfirmed:  // transient: never seen between calls
+    case State::kCancelled:  // latched
+    case State::kFault:      // latched
+      break;
+  }
+  return Finish(std::move(d));
+}
+
+Decision ConfirmationMachine::Tick(Timestamp t) {
+  Decision d;
+  if (last_tick_t_ && t < *last_tick_t_) return Finish(std::move(d));
+  last_tick_t_ = t;
+  const bool active =
+      state_ == State::kPending || state_ == State::kWarning || state_ == State::kMoving;
+  if (active && (!last_good_frame_t_ || t.us - last_good_frame_t_->us > max_frame_age_us_)) {
+    Json ev{
+        {"frame_age_s", last_good_frame_t_ ? Json(SecondsBetween(*last_good_frame_t_, t)) : Json()},
+        {"max_frame_age_s", options_.max_frame_age_s}};
+    if (state_ == State::kPending)
+      CancelDwell(d, t, "camera stale", ev);
+    else
+      StopRequest(d, t, State::kCancelled, "camera stale", ev);
+  }
+  return Finish(std::move(d));
+}
+
+Decision ConfirmationMachine::MotionStarted(Timestamp t) {
+  Decision d;
+  if (state_ == State::kWarning && start_sent_) {
+    state_ = State::kMoving;
+    Emit(d, t, "moving", "", request_->ToJson());
+  } else {
+    StopRequest(d, t, State::kFault, "motion started without a request");
+  }
+  return Finish(std::move(d));
+}
+
+Decision ConfirmationMachine::MotionDone(Timestamp t) {
+  Decision d;
+  if (state_ == State::kMoving) {
+    state_ = State::kDone;
+    armed_ = false;
+    clear_since_ = t;
+    Emit(d, t, "done", "", request_->ToJson());
+  } else if (state_ != State::kCancelled && state_ != State::kFault) {
+    StopRequest(d, t, State::kFault, "motion done without a motion");
+  }  // after a stop the table coming to rest is expected: nothing to do
+  return Finish(std::move(d));
+}
+
+Decision ConfirmationMachine::MotionFault(Timestamp t, const std::string& reason) {
+  Decision d;
+  StopRequest(d, t, State::kFault, reason.empty() ? "motion fault" : reason);
+  return Finish(std::move(d));
+}
+
+Decision ConfirmationMachine::Cancel(Timestamp t, const std::string& reason) {
+  Decision d;
+  StopRequest(d, t, State::kCancelled, reason.empty() ? "cancelled" : reason);
+  return Finish(std::move(d));
+}
+
+Decision ConfirmationMachine::OperatorStop(Timestamp t) { return Cancel(t, "operator stop"); }
+
+Decision ConfirmationMachine::Reset(Timestamp t, const std::string& reason) {
+  Decision d;
+  const State from = state_;
+  if (from == State::kWarning || from == State::kMoving) {
+    d.kind = Decision::Kind::kStop;
+    d.reason = "reset";
+    Emit(d, t, "stop", "reset", Json{{"from", StateName(from)}});
+  }
+  state_ = State::kIdle;
+  armed_ = false;
+  clear_since_ = t;
+  request_.reset();
+  samples_.clear();
+  sum_mm_ = Vec3d::Zero();
+  start_sent_ = false;
+  last_refusal_.clear();
+  Emit(d, t, "reset", reason.empty() ? "reset" : reason, Json{{"from", StateName(from)}});
+  return Finish(std::move(d));
+}
+
+}  // namespace gpos::workflow

@@ -1,0 +1,256 @@
+// gpos/workflow/confirmation.h: the confirmation state machine (ARCHITECTURE.md step 6; SAFETY.md
+// rules 5-8, 13, 14, 15, 17, 18). It turns per-frame hand observations into one motion request
+// per deliberate, steady, 3-second OK sign from one technician, and into stop requests. It is
+// deterministic on injected time: no clock, no thread, no I/O (events go to sinks the caller
+// registers). It never talks to the table: a motion gate (built separately) acts on the Decision
+// every call returns, and checks its own rules (9-12, 16) before moving.
+//
+// States (start-up is idle, armed, nothing pending: rule 18):
+//   idle       waiting for an OK sign. Armed unless the last motion's hand (any technician OK) has
+//              not yet been absent for rearm_clear_s.
+//   pending    the dwell (prompt on): the OK from one track is being held.
+//   confirmed  the dwell completed (passed through within the same call, then warning).
+//   warning    the pre-motion warning (sound + light); after warning_s (>= 1 s, rule 13) the
+//              machine emits start_motion once and waits for MotionStarted.
+//   moving     the caller reported that the table moves.
+//   done       the motion ended; back to idle (armed) once the hand has left.
+//   cancelled  LATCHED: a request stopped or cancelled after confirmation (operator stop, enable
+//              lost, camera unhealthy or stale, Cancel). Only Reset leaves it.
+//   fault      LATCHED: MotionFault, or the caller broke the protocol (MotionStarted without a
+//              start_motion, MotionDone without a motion). Only Reset leaves it.
+//
+// Eligibility of a hand (rules 7, 8): a hand "shows OK" when ok && ok_score >= ok_threshold; only
+// technician hands count (a patient's OK never pends; alone it gives refused "patient hand"). A
+// technician OK hand is eligible when its target is present, finite and from depth (a
+// plane-fallback target never confirms: "plane fallback target"), depth_valid_fraction >=
+// min_depth_valid_fraction ("depth invalid"), and hand_height_mm is known ("hand height unknown")
+// and >= min_hand_height_mm ("flat hand": a photo or a screen). Two or more technician OK hands in
+// one frame, eligible or not, refuse with "one operator only" (a photo next to a real hand must
+// not leave the real hand free to confirm). Refusals are rate-limited: a refused event is emitted
+// when the reason changes, not on every frame.
+//
+// The dwell (rules 5, 6): pending starts on the first frame with exactly one eligible OK hand
+// (armed). Each later frame:
+//   - camera_healthy false, a frame id that does not increase or a timestamp that goes back:
+//     cancelled ("camera unhealthy" / "frame id not increasing" / "timestamp not increasing").
+//   - the same track present but not OK (score under threshold, or no longer a technician):
+//     cancelled "withdrawn" (evidence cause "score").
+//   - the same track OK but no longer eligible: cancelled with the refusal reason.
+//   - the track absent: tolerated for max_gap_frames frames by frame id (frames the camera dropped
+//     count); one more and cancelled "withdrawn" (cause "gap"). A different single technician OK
+//     hand instead: cancelled "interrupted" (change of track).
+//   - the OK from the track after a gap > max_gap_frames: cancelled "withdrawn", then a new dwell.
+//   - spread > max_spread_mm: cancelled "hold still", and a new dwell starts on this frame.
+//     spread = the largest distance of any dwell sample (target_scanner_mm of each OK frame) from
+//     the mean of all the samples so far (not a standard deviation: one outlier counts in full).
+//   - t - (first frame's t) >= hold_s, on a frame with the OK: confirmed. The request carries the
+//     mean target, the track, dwell_s, spread_mm and confirmed_at = that frame's t.
+// A cancelled dwell goes back to idle (nothing was requested; any new dwell is a complete new
+// confirmation) and, in the same call, a new dwell starts if the frame allows one.
+//
+// After confirmation (rules 13, 14, 15): warning starts at confirmed_at; start_motion is emitted
+// on the first frame whose capture time is >= warning_s later (frame times only, so the warning's
+// length is not shortened by the camera's latency); in hold mode (default)
+// the confirming track must keep showing OK (no depth or eligibility needed: the table moves under
+// the hand) and more than max_gap_frames frames without it stop ("enable lost"); trigger mode does
+// not look at the hands. In both modes an unhealthy frame stops ("camera unhealthy") and so does a
+// Tick more than max_frame_age_s after the last healthy frame ("camera stale"): call Tick at the
+// heartbeat rate (>= 20 Hz) so a camera that goes silent stops the table. Every stop goes to
+// cancelled, latched.
+//
+// Operator stop (rule 15: wins over everything) and Cancel: from ANY state a stop decision and,
+// except in fault (which stays fault, the stronger latch), cancelled, latched, even from idle: a
+// stop pressed means nothing starts until a deliberate Reset (rule 17, ARCHITECTURE.md "any manual
+// table input or stop cancels our request, latched"). The gate reports its own refusals (rules
+// 9-12) and manual table input with Cancel(t, reason).
+// Reset(t, reason) (rule 17): from any state to idle, never to moving; a stop decision when it
+// interrupts warning or moving; unarmed until no technician OK has been seen for rearm_clear_s
+// (then "rearmed"). done goes to idle the same way. Re-arming waits for ANY technician OK to go,
+// not only the confirming track's: a tracker that loses and re-finds the same raised hand gives it
+// a new id. Frames with an unhealthy camera restart the re-arm wait (the hand may be there unseen).
+//
+// Inputs: WorkflowObservation per camera frame (monotonic capture t in microseconds, frame ids
+// increasing; both are checked against the previous frame only); Tick(t) between frames, t = now
+// on the same monotonic clock (a Tick older than the previous Tick is ignored); the caller's
+// motion reports; Reset. Targets in the scanner frame, millimetres; heights in millimetres; times
+// in seconds (options) or Timestamp (us).
+// Outputs: a Decision per call: kind none / start_motion (with the MotionRequest) / stop (with the
+// reason), and the events emitted, which also go to every registered sink in order.
+// From the pipeline (the caller converts; the workflow never links it): per HandResult h,
+// {h.track_id, h.technician, h.est.ok_prob, h.ok, h.target_scanner_mm (or _smoothed),
+// h.target_source == "depth", h.depth.valid_fraction, h.hand_height_mm}.
+// Timing: confirmation comes on the first OK frame >= hold_s after the first, so at most one
+// frame period late (33 ms at 30 FPS; rule 5 allows 0.1 s). Not thread-safe: call from one thread.
+// Failure modes: invalid options are a Status from Create. Bad inputs (NaN, missing depth, time
+// going back, caller protocol errors) are never errors: they refuse, cancel, stop or fault.
+//
+//   GPOS_ASSIGN_OR_RETURN(ConfirmationMachine fsm, ConfirmationMachine::Create({}));
+//   fsm.AddSink(&audit_log);
+//   for (each processed frame) {
+//     Decision d = fsm.Observe(ToObservation(frame_result, camera_ok));
+//     if (d.kind == Decision::Kind::kStop) gate.Stop(d.reason);
+//     if (d.kind == Decision::Kind::kStartMotion && gate.Start(*d.request).ok())
+//       fsm.MotionStarted(now);                   // else fsm.Cancel(now, "gate refused: ...")
+//   }
+//   on heartbeat: Act(fsm.Tick(now));  on table done: fsm.MotionDone(now);
+//   on table fault: fsm.MotionFault(now, why);  on the console's stop: fsm.OperatorStop(now);
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "gpos/core/geometry.h"
+#include "gpos/core/json.h"
+#include "gpos/core/status.h"
+#include "gpos/core/time.h"
+#include "gpos/workflow/events.h"
+
+namespace gpos::workflow {
+
+// One hand as the perception reports it for one frame (pipeline HandResult, reduced).
+struct HandCandidate {
+  int64_t track_id = 0;                    // stable across frames for the same hand
+  bool technician = false;                 // not the patient's hand (association + bed rule)
+  double ok_score = 0;                     // OK probability, 0..1
+  bool ok = false;                         // the perception's own OK flag
+  std::optional<Vec3d> target_scanner_mm;  // surface point through the ring, scanner frame, mm
+  bool target_from_depth = false;          // false: a plane-fallback (or no) target
+  double depth_valid_fraction = 0;         // valid depth pixels around the ring, 0..1
+  std::optional<double> hand_height_mm;    // hand above the surface below it, mm (photo ~0)
+};
+
+struct WorkflowObservation {
+  Timestamp t;                       // capture time, monotonic us
+  FrameId frame = 0;                 // increasing; skipped ids are dropped frames
+  bool camera_healthy = false;       // the caller's rule-11 verdict (age, rate, freeze, sync)
+  std::vector<HandCandidate> hands;  // every hand in view, any order
+};
+
+enum class EnableMode { kHold, kTrigger };
+const char* EnableModeName(EnableMode m);  // "hold" | "trigger"
+StatusOr<EnableMode> ParseEnableMode(const std::string& s);
+
+struct ConfirmationOptions {
+  double hold_s = 3.0;                    // dwell, s (rule 5: 3.0 s); in (0, 60]
+  int max_gap_frames = 2;                 // frames without the OK tolerated in a dwell; [0, 30]
+  double max_spread_mm = 10.0;            // target spread during the dwell (rule 6); > 0
+  double ok_threshold = 0.5;              // ok_score needed for "OK"; (0, 1]
+  double min_hand_height_mm = 30.0;       // above the surface (rules 7, 8); >= 0
+  double min_depth_valid_fraction = 0.3;  // around the ring (rule 8); [0, 1]
+  double warning_s = 1.0;                 // pre-motion warning (rule 13); >= 1.0
+  double rearm_clear_s = 1.0;             // no technician OK this long re-arms; >= 0
+  double max_frame_age_s = 0.1;           // Tick: older last healthy frame stops (rule 11); > 0
+  EnableMode enable = EnableMode::kHold;  // rule 14
+  Status Validate() const;                // the message names the field and its value
+  Json ToJson() const;                    // for the audit header
+};
+
+enum class State { kIdle, kPending, kConfirmed, kWarning, kMoving, kDone, kCancelled, kFault };
+const char* StateName(State s);  // "idle", "pending", ...
+
+struct MotionRequest {
+  Vec3d target_scanner_mm = Vec3d::Zero();  // mean of the dwell samples, scanner frame, mm
+  int64_t track_id = 0;                     // the confirming hand
+  double dwell_s = 0;                       // confirmed_at - first dwell frame, s
+  double spread_mm = 0;                     // max distance of a sample from the mean, mm
+  Timestamp confirmed_at;                   // the confirming frame's t
+  FrameId frame = 0;                        // the confirming frame
+  int samples = 0;                          // OK frames in the dwell
+  Json ToJson() const;
+};
+
+struct Decision {
+  enum class Kind { kNone, kStartMotion, kStop };
+  Kind kind = Kind::kNone;
+  std::optional<MotionRequest> request;  // with kStartMotion
+  std::string reason;                    // with kStop
+  std::vector<WorkflowEvent> events;     // emitted by this call, in order
+  bool has_event(const std::string& kind) const;
+};
+const char* DecisionKindName(Decision::Kind k);  // "none" | "start_motion" | "stop"
+
+class ConfirmationMachine {
+ public:
+  static StatusOr<ConfirmationMachine> Create(const ConfirmationOptions& options);
+
+  // Not owned; must outlive the machine. Every event goes to every sink, in registration order.
+  void AddSink(EventSink* sink);
+
+  Decision Observe(const WorkflowObservation& obs);  // once per processed camera frame
+  Decision Tick(Timestamp t);                        // between frames: staleness, warning time
+  Decision MotionStarted(Timestamp t);               // the gate started the requested motion
+  Decision MotionDone(Timestamp t);                  // the table reached the target and stopped
+  Decision MotionFault(Timestamp t, const std::string& reason);  // -> fault (latched) + stop
+  Decision Cancel(Timestamp t, const std::string& reason);       // -> cancelled (latched) + stop
+  Decision OperatorStop(Timestamp t);  // Cancel(t, "operator stop"); wins always
+  Decision Reset(Timestamp t, const std::string& reason);  // -> idle (unarmed), never moving
+
+  State state() const { return state_; }
+  const char* state_name() const { return StateName(state_); }
+  bool armed() const { return armed_; }
+  // The dwell's track while pending, else the last request's track, else nullopt.
+  std::optional<int64_t> track() const;
+  // The current (or last) request: set at confirmation, cleared by Reset.
+  const std::optional<MotionRequest>& request() const { return request_; }
+  const ConfirmationOptions& options() const { return options_; }
+
+ private:
+  struct Sample {
+    Timestamp t;
+    FrameId frame;
+    Vec3d target_mm;
+    double ok_score;
+  };
+  explicit ConfirmationMachine(const ConfirmationOptions& options);
+
+  bool IsOk(const HandCandidate& h) const;
+  std::string Ineligibility(const HandCandidate& h) const;  // "" when eligible
+  void Emit(Decision& d, Timestamp t, const std::string& kind, const std::string& reason,
+            Json evidence = Json::object());
+  Decision Finish(Decision d);
+  void Refuse(Decision& d, Timestamp t, const std::string& reason, Json evidence);
+  void TryStart(Decision& d, const WorkflowObservation& obs,
+                const std::vector<const HandCandidate*>& ok_hands, bool patient_ok);
+  void StartDwell(Decision& d, const WorkflowObservation& obs, const HandCandidate& h);
+  void ContinueDwell(Decision& d, const WorkflowObservation& obs,
+                     const std::vector<const HandCandidate*>& ok_hands, bool patient_ok);
+  void CancelDwell(Decision& d, Timestamp t, const std::string& reason, const Json& evidence);
+  void Confirm(Decision& d, const WorkflowObservation& obs);
+  void StopRequest(Decision& d, Timestamp t, State to, const std::string& reason,
+                   const Json& evidence = Json::object());
+  void MaybeStartMotion(Decision& d, Timestamp t);
+  double Spread() const;
+  Json DwellEvidence(Timestamp t) const;
+
+  ConfirmationOptions options_;
+  int64_t hold_us_, warning_us_, rearm_us_, max_frame_age_us_;
+  std::vector<EventSink*> sinks_;
+
+  State state_ = State::kIdle;
+  bool armed_ = true;
+  std::optional<FrameId> last_frame_;           // latest frame id seen
+  std::optional<Timestamp> last_frame_t_;       // latest frame capture time seen
+  std::optional<Timestamp> last_good_frame_t_;  // latest healthy, monotonic frame
+  std::optional<Timestamp> last_tick_t_;        // latest Tick time
+  std::string last_refusal_;                    // rate limit for refused events
+
+  // The dwell (pending).
+  int64_t dwell_track_ = 0;
+  Timestamp dwell_since_;
+  FrameId last_ok_frame_ = 0;
+  std::vector<Sample> samples_;
+  Vec3d sum_mm_ = Vec3d::Zero();
+
+  // After confirmation.
+  std::optional<MotionRequest> request_;
+  Timestamp warning_since_;
+  bool start_sent_ = false;
+  FrameId last_enable_frame_ = 0;
+
+  // Re-arm: the later of the last motion end / reset and the last technician OK (or blind frame).
+  Timestamp clear_since_;
+};
+
+}  // namespace gpos::workflow

@@ -1,0 +1,1118 @@
+// ConfirmationMachine: the (state, event) -> state table; exact dwell boundaries in microseconds
+// (2.999 s pending, 3.000 s confirmed); the frame-gap rule (2 missing frames continue, 3 reset);
+// change of track, score under threshold; spread 9.9 mm confirms, 10.1 mm "hold still"; one
+// operator only; patient hands, plane-fallback targets and flat hands never pend; re-arm only
+// after the hand has left; the warning's 1 s; fault and cancel latched until Reset, which never
+// leads to moving; operator stop; hold-mode enable lost after > max_gap_frames, trigger mode not;
+// camera unhealthy / stale; sinks see every event; options; and a seeded randomized property test:
+// every start_motion is backed, by an independent check of the observation log, by every
+// precondition over the whole dwell and the warning.
+#include "gpos/workflow/confirmation.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "gpos/testing/status_matchers.h"
+
+namespace gpos::workflow {
+namespace {
+
+using ::gpos::testing::StatusIs;
+using ::testing::HasSubstr;
+using Kind = Decision::Kind;
+
+constexpr int64_t kFrameUs = 33333;  // 30 FPS as a camera reports it
+constexpr int64_t kTrack = 7;
+
+HandCandidate Tech(int64_t track = kTrack, const Vec3d& target = Vec3d(10, 50, -300)) {
+  HandCandidate h;
+  h.track_id = track;
+  h.technician = true;
+  h.ok = true;
+  h.ok_score = 0.9;
+  h.target_scanner_mm = target;
+  h.target_from_depth = true;
+  h.depth_valid_fraction = 0.9;
+  h.hand_height_mm = 60.0;
+  return h;
+}
+
+ConfirmationMachine Make(const ConfirmationOptions& o = {}) {
+  StatusOr<ConfirmationMachine> m = ConfirmationMachine::Create(o);
+  GPOS_CHECK(m.ok());
+  return std::move(m).value();
+}
+
+std::vector<std::string> Kinds(const Decision& d) {
+  std::vector<std::string> k;
+  for (const WorkflowEvent& e : d.events) k.push_back(e.kind);
+  return k;
+}
+
+// Feeds frames at 30 FPS (or at chosen times) and keeps the frame id and time.
+struct Driver {
+  explicit Driver(const ConfirmationOptions& o = {}) : m(Make(o)) {}
+  ConfirmationMachine m;
+  FrameId frame = 100;
+  int64_t t_us = 5'000'000;
+
+  Decision Frame(std::vector<HandCandidate> hands, int dframe = 1, bool healthy = true) {
+    frame += dframe;
+    t_us += kFrameUs * dframe;
+    return m.Observe(WorkflowObservation{Timestamp{t_us}, frame, healthy, std::move(hands)});
+  }
+  Decision FrameAt(int64_t at_us, std::vector<HandCandidate> hands) {
+    frame += 1;
+    t_us = at_us;
+    return m.Observe(WorkflowObservation{Timestamp{t_us}, frame, true, std::move(hands)});
+  }
+  Timestamp now() const { return Timestamp{t_us}; }
+  // OK frames from the current state until the machine confirms; returns the confirming decision.
+  Decision HoldUntilConfirmed(const HandCandidate& h = Tech()) {
+    for (int k = 0; k < 1000; ++k) {
+      Decision d = Frame({h});
+      if (d.has_event("confirmed")) return d;
+    }
+    ADD_FAILURE() << "never confirmed";
+    return {};
+  }
+  Decision HoldUntilStart(const HandCandidate& h = Tech()) {
+    for (int k = 0; k < 1000; ++k) {
+      Decision d = Frame({h});
+      if (d.kind == Kind::kStartMotion) return d;
+    }
+    ADD_FAILURE() << "never started";
+    return {};
+  }
+};
+
+// ---- start-up and the dwell boundaries ---------------------------------------------------------
+
+TEST(ConfirmationTest, StartsIdleArmedWithNothingPending) {
+  ConfirmationMachine m = Make();
+  EXPECT_EQ(m.state(), State::kIdle);
+  EXPECT_TRUE(m.armed());
+  EXPECT_FALSE(m.request().has_value());
+  EXPECT_FALSE(m.track().has_value());
+  Decision d = m.Tick(Timestamp{1'000'000});
+  EXPECT_EQ(d.kind, Kind::kNone);
+  EXPECT_TRUE(d.events.empty());
+}
+
+TEST(ConfirmationTest, HeldFor2999MsIsPendingAnd3000MsConfirms) {
+  Driver dr;
+  Decision first = dr.Frame({Tech()});
+  EXPECT_EQ(Kinds(first), (std::vector<std::string>{"pending"}));
+  const int64_t t0 = dr.t_us;
+  for (int k = 1; k < 89; ++k) EXPECT_EQ(dr.Frame({Tech()}).kind, Kind::kNone);
+  EXPECT_EQ(dr.FrameAt(t0 + 2'999'000, {Tech()}).events.size(), 0u);
+  EXPECT_EQ(dr.m.state(), State::kPending);
+  Decision d = dr.FrameAt(t0 + 3'000'000, {Tech()});
+  EXPECT_EQ(Kinds(d), (std::vector<std::string>{"confirmed", "warning"}));
+  EXPECT_EQ(d.kind, Kind::kNone);  // the motion is asked for only after the warning
+  EXPECT_EQ(dr.m.state(), State::kWarning);
+  ASSERT_TRUE(dr.m.request().has_value());
+  const MotionRequest& r = *dr.m.request();
+  EXPECT_EQ(r.dwell_s, 3.0);
+  EXPECT_EQ(r.confirmed_at.us, t0 + 3'000'000);
+  EXPECT_EQ(r.track_id, kTrack);
+  EXPECT_EQ(r.samples, 91);
+  EXPECT_EQ(r.spread_mm, 0.0);
+  EXPECT_TRUE(r.target_scanner_mm.isApprox(Vec3d(10, 50, -300)));
+  EXPECT_EQ(d.events[0].state, "confirmed");
+  EXPECT_EQ(d.events[1].state, "warning");
+  EXPECT_EQ(d.events[0].evidence["track"], kTrack);
+}
+
+TEST(ConfirmationTest, HoldIsConfigurable) {
+  ConfirmationOptions o;
+  o.hold_s = 1.5;
+  Driver dr(o);
+  dr.Frame({Tech()});
+  const int64_t t0 = dr.t_us;
+  EXPECT_FALSE(dr.FrameAt(t0 + 1'499'999, {Tech()}).has_event("confirmed"));
+  EXPECT_TRUE(dr.FrameAt(t0 + 1'500'000, {Tech()}).has_event("confirmed"));
+}
+
+TEST(ConfirmationTest, WarningLastsOneSecondThenStartMotionOnce) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  const int64_t tc = dr.t_us;
+  Decision before = dr.FrameAt(tc + 999'999, {Tech()});
+  EXPECT_EQ(before.kind, Kind::kNone);
+  EXPECT_EQ(dr.m.Tick(Timestamp{tc + 1'050'000}).kind, Kind::kNone);  // ticks never start it
+  Decision start = dr.FrameAt(tc + 1'000'000 + 1, {Tech()});
+  ASSERT_EQ(start.kind, Kind::kStartMotion);
+  ASSERT_TRUE(start.request.has_value());
+  EXPECT_EQ(start.request->track_id, kTrack);
+  EXPECT_EQ(Kinds(start), (std::vector<std::string>{"start_motion"}));
+  for (int k = 0; k < 30; ++k) EXPECT_EQ(dr.Frame({Tech()}).kind, Kind::kNone);  // only once
+  Decision moving = dr.m.MotionStarted(dr.now());
+  EXPECT_EQ(Kinds(moving), (std::vector<std::string>{"moving"}));
+  EXPECT_EQ(dr.m.state(), State::kMoving);
+}
+
+TEST(ConfirmationTest, WarningOfExactlyOneSecondStarts) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  EXPECT_EQ(dr.FrameAt(dr.t_us + 1'000'000, {Tech()}).kind, Kind::kStartMotion);
+}
+
+// ---- the gap rule, track, score ----------------------------------------------------------------
+
+TEST(ConfirmationTest, TwoFrameGapContinuesThreeFrameGapResets) {
+  {
+    Driver dr;
+    for (int k = 0; k < 10; ++k) dr.Frame({Tech()});
+    EXPECT_TRUE(dr.Frame({}).events.empty());
+    EXPECT_TRUE(dr.Frame({}).events.empty());
+    EXPECT_TRUE(dr.Frame({Tech()}).events.empty());  // 2 missing frames: the same dwell
+    EXPECT_EQ(dr.m.state(), State::kPending);
+  }
+  {
+    Driver dr;
+    for (int k = 0; k < 10; ++k) dr.Frame({Tech()});
+    dr.Frame({});
+    dr.Frame({});
+    Decision d = dr.Frame({});  // the third frame without the OK
+    ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled"}));
+    EXPECT_EQ(d.events[0].reason, "withdrawn");
+    EXPECT_EQ(d.events[0].evidence["cause"], "gap");
+    EXPECT_EQ(dr.m.state(), State::kIdle);
+  }
+}
+
+TEST(ConfirmationTest, DroppedFrameIdsCountAsGap) {
+  {
+    Driver dr;
+    for (int k = 0; k < 10; ++k) dr.Frame({Tech()});
+    EXPECT_TRUE(dr.Frame({Tech()}, /*dframe=*/3).events.empty());  // ids 11, 12 never came
+    EXPECT_EQ(dr.m.state(), State::kPending);
+  }
+  {
+    Driver dr;
+    dr.Frame({Tech()});
+    const int64_t t0 = dr.t_us;
+    for (int k = 0; k < 9; ++k) dr.Frame({Tech()});
+    Decision d = dr.Frame({Tech()}, /*dframe=*/4);  // 3 ids missing: reset, a new dwell here
+    EXPECT_EQ(Kinds(d), (std::vector<std::string>{"cancelled", "pending"}));
+    EXPECT_EQ(d.events[0].reason, "withdrawn");
+    // The new dwell is timed from this frame: 3 s after t0 is not enough.
+    EXPECT_FALSE(dr.FrameAt(t0 + 3'000'000, {Tech()}).has_event("confirmed"));
+  }
+}
+
+TEST(ConfirmationTest, ZeroGapToleranceResetsOnFirstMissedFrame) {
+  ConfirmationOptions o;
+  o.max_gap_frames = 0;
+  Driver dr(o);
+  dr.Frame({Tech()});
+  EXPECT_TRUE(dr.Frame({}).has_event("cancelled"));
+}
+
+TEST(ConfirmationTest, ChangeOfTrackInterruptsAndRestarts) {
+  Driver dr;
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech(kTrack)});
+  Decision d = dr.Frame({Tech(kTrack + 1)});
+  ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled", "pending"}));
+  EXPECT_EQ(d.events[0].reason, "interrupted");
+  EXPECT_EQ(d.events[0].evidence["new_track"], kTrack + 1);
+  EXPECT_EQ(dr.m.track(), kTrack + 1);
+}
+
+TEST(ConfirmationTest, ScoreUnderThresholdResets) {
+  Driver dr;
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+  HandCandidate low = Tech();
+  low.ok_score = 0.49;
+  Decision d = dr.Frame({low});
+  ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled"}));
+  EXPECT_EQ(d.events[0].reason, "withdrawn");
+  EXPECT_EQ(d.events[0].evidence["cause"], "score");
+  HandCandidate not_ok = Tech();
+  not_ok.ok = false;  // the perception's flag counts too
+  dr.Frame({Tech()});
+  EXPECT_TRUE(dr.Frame({not_ok}).has_event("cancelled"));
+  HandCandidate nan = Tech();
+  nan.ok_score = std::nan("");
+  dr.Frame({Tech()});
+  EXPECT_TRUE(dr.Frame({nan}).has_event("cancelled"));
+}
+
+// ---- spread ------------------------------------------------------------------------------------
+
+// 90 frames at one target, then the confirming frame (3.000 s) offset by d: with n = 91 samples
+// the spread (largest distance from the mean) is d * 90 / 91.
+Decision ConfirmWithLastOffset(Driver& dr, double spread_mm) {
+  const Vec3d p0(10, 50, -300);
+  dr.Frame({Tech(kTrack, p0)});
+  const int64_t t0 = dr.t_us;
+  for (int k = 1; k < 90; ++k) dr.Frame({Tech(kTrack, p0)});
+  const double d = spread_mm * 91.0 / 90.0;
+  return dr.FrameAt(t0 + 3'000'000, {Tech(kTrack, p0 + Vec3d(0, 0, d))});
+}
+
+TEST(ConfirmationTest, Spread9p9ConfirmsAnd10p1SaysHoldStill) {
+  {
+    Driver dr;
+    Decision d = ConfirmWithLastOffset(dr, 9.9);
+    ASSERT_TRUE(d.has_event("confirmed"));
+    EXPECT_NEAR(dr.m.request()->spread_mm, 9.9, 1e-9);
+    EXPECT_NEAR(dr.m.request()->target_scanner_mm.z(), -300 + 9.9 / 90.0, 1e-9);  // the mean
+  }
+  {
+    Driver dr;
+    Decision d = ConfirmWithLastOffset(dr, 10.1);
+    ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled", "pending"}));
+    EXPECT_EQ(d.events[0].reason, "hold still");
+    EXPECT_NEAR(d.events[0].evidence["spread_mm"].get<double>(), 10.1, 1e-9);
+    EXPECT_EQ(dr.m.state(), State::kPending);  // restarted from this frame
+    EXPECT_FALSE(dr.m.request().has_value());
+  }
+}
+
+TEST(ConfirmationTest, SlowDriftDuringTheDwellSaysHoldStill) {
+  Driver dr;
+  bool hold_still = false;
+  for (int k = 0; k < 90 && !hold_still; ++k) {
+    Decision d = dr.Frame({Tech(kTrack, Vec3d(0, 0, 0.5 * k))});  // 15 mm/s
+    for (const auto& e : d.events) hold_still = hold_still || e.reason == "hold still";
+    EXPECT_FALSE(d.has_event("confirmed"));
+  }
+  EXPECT_TRUE(hold_still);
+}
+
+// ---- eligibility ------------------------------------------------------------------------------
+
+TEST(ConfirmationTest, TwoEligibleOkHandsAreRefusedOneOperatorOnly) {
+  Driver dr;
+  Decision d = dr.Frame({Tech(1), Tech(2, Vec3d(200, 50, -100))});
+  ASSERT_EQ(Kinds(d), (std::vector<std::string>{"refused"}));
+  EXPECT_EQ(d.events[0].reason, "one operator only");
+  for (int k = 0; k < 200; ++k) {
+    Decision dk = dr.Frame({Tech(1), Tech(2, Vec3d(200, 50, -100))});
+    EXPECT_TRUE(dk.events.empty());  // refused once per reason, not every frame
+  }
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+  // During a dwell, a second OK hand cancels it.
+  Driver dr2;
+  for (int k = 0; k < 30; ++k) dr2.Frame({Tech(1)});
+  Decision c = dr2.Frame({Tech(1), Tech(2)});
+  ASSERT_EQ(Kinds(c), (std::vector<std::string>{"cancelled"}));
+  EXPECT_EQ(c.events[0].reason, "one operator only");
+  // A non-eligible second OK hand (a photo) refuses too.
+  HandCandidate photo = Tech(3);
+  photo.hand_height_mm = 1.0;
+  Driver dr3;
+  EXPECT_EQ(dr3.Frame({Tech(1), photo}).events.at(0).reason, "one operator only");
+}
+
+TEST(ConfirmationTest, PatientHandOkNeverPends) {
+  Driver dr;
+  HandCandidate patient = Tech(3);
+  patient.technician = false;
+  int refused = 0;
+  for (int k = 0; k < 300; ++k) {
+    Decision d = dr.Frame({patient});
+    for (const auto& e : d.events) {
+      EXPECT_EQ(e.kind, "refused");
+      EXPECT_EQ(e.reason, "patient hand");
+      ++refused;
+    }
+    EXPECT_EQ(dr.m.state(), State::kIdle);
+  }
+  EXPECT_EQ(refused, 1);
+  // A patient's OK does not disturb a technician's dwell.
+  Driver dr2;
+  dr2.Frame({Tech()});
+  EXPECT_TRUE(dr2.HoldUntilConfirmed(Tech()).has_event("confirmed"));
+  Driver dr3;
+  dr3.Frame({Tech(), patient});
+  for (int k = 0; k < 95; ++k) dr3.Frame({Tech(), patient});
+  EXPECT_EQ(dr3.m.state(), State::kWarning);
+}
+
+TEST(ConfirmationTest, PlaneFallbackTargetNeverConfirms) {
+  Driver dr;
+  HandCandidate fb = Tech();
+  fb.target_from_depth = false;
+  for (int k = 0; k < 300; ++k) {
+    Decision d = dr.Frame({fb});
+    EXPECT_FALSE(d.has_event("pending"));
+    EXPECT_EQ(dr.m.state(), State::kIdle);
+    if (k == 0) {
+      EXPECT_EQ(d.events.at(0).reason, "plane fallback target");
+    }
+  }
+  // A fallback frame in the middle of a dwell cancels it.
+  Driver dr2;
+  for (int k = 0; k < 30; ++k) dr2.Frame({Tech()});
+  Decision d = dr2.Frame({fb});
+  ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled"}));
+  EXPECT_EQ(d.events[0].reason, "plane fallback target");
+  // No target at all, or a non-finite one.
+  HandCandidate none = Tech();
+  none.target_scanner_mm.reset();
+  EXPECT_EQ(Driver().Frame({none}).events.at(0).reason, "no target");
+  HandCandidate inf = Tech(kTrack, Vec3d(0, std::numeric_limits<double>::infinity(), 0));
+  EXPECT_EQ(Driver().Frame({inf}).events.at(0).reason, "target not finite");
+}
+
+TEST(ConfirmationTest, FlatHandAndInvalidDepthAreRefused) {
+  HandCandidate flat = Tech();
+  flat.hand_height_mm = 2.0;  // a photo / screen
+  Decision d = Driver().Frame({flat});
+  ASSERT_EQ(Kinds(d), (std::vector<std::string>{"refused"}));
+  EXPECT_EQ(d.events[0].reason, "flat hand");
+  HandCandidate edge = Tech();
+  edge.hand_height_mm = 29.9;
+  EXPECT_EQ(Driver().Frame({edge}).events.at(0).reason, "flat hand");
+  edge.hand_height_mm = 30.0;
+  EXPECT_EQ(Driver().Frame({edge}).events.at(0).kind, "pending");
+  HandCandidate unknown = Tech();
+  unknown.hand_height_mm.reset();
+  EXPECT_EQ(Driver().Frame({unknown}).events.at(0).reason, "hand height unknown");
+  HandCandidate holes = Tech();
+  holes.depth_valid_fraction = 0.29;
+  EXPECT_EQ(Driver().Frame({holes}).events.at(0).reason, "depth invalid");
+}
+
+// ---- re-arm ------------------------------------------------------------------------------------
+
+TEST(ConfirmationTest, RearmsOnlyAfterTheHandHasLeft) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  dr.HoldUntilStart();
+  dr.m.MotionStarted(dr.now());
+  for (int k = 0; k < 60; ++k) dr.Frame({Tech()});
+  EXPECT_EQ(Kinds(dr.m.MotionDone(dr.now())), (std::vector<std::string>{"done"}));
+  EXPECT_EQ(dr.m.state(), State::kDone);
+  // The hand stays up for 10 s: no new dwell.
+  for (int k = 0; k < 300; ++k) {
+    Decision d = dr.Frame({Tech()});
+    EXPECT_TRUE(d.events.empty());
+    EXPECT_EQ(dr.m.state(), State::kDone);
+  }
+  // A new track id for the same raised hand does not re-arm either.
+  for (int k = 0; k < 60; ++k) EXPECT_TRUE(dr.Frame({Tech(kTrack + 5)}).events.empty());
+  // Lowered: 0.99 s without an OK is not enough, 1.0 s is.
+  const int64_t t_last_ok = dr.t_us;
+  EXPECT_TRUE(dr.FrameAt(t_last_ok + 990'000, {}).events.empty());
+  EXPECT_EQ(dr.m.state(), State::kDone);
+  Decision re = dr.FrameAt(t_last_ok + 1'000'000, {});
+  EXPECT_EQ(Kinds(re), (std::vector<std::string>{"rearmed"}));
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+  EXPECT_TRUE(dr.m.armed());
+  EXPECT_EQ(Kinds(dr.Frame({Tech()})), (std::vector<std::string>{"pending"}));
+}
+
+TEST(ConfirmationTest, UnhealthyFramesRestartTheRearmWait) {
+  Driver dr;
+  EXPECT_EQ(Kinds(dr.m.Reset(dr.now(), "console")), (std::vector<std::string>{"reset"}));
+  EXPECT_FALSE(dr.m.armed());
+  const int64_t t_reset = dr.t_us;
+  dr.FrameAt(t_reset + 900'000, {});
+  dr.frame += 1;
+  dr.t_us += kFrameUs;
+  dr.m.Observe(WorkflowObservation{dr.now(), dr.frame, false, {}});  // blind frame
+  EXPECT_FALSE(dr.FrameAt(t_reset + 1'100'000, {}).has_event("rearmed"));
+  // While unarmed, a raised hand is told to go down first (once).
+  EXPECT_EQ(dr.Frame({Tech()}).events.at(0).reason, "lower the hand first");
+  EXPECT_TRUE(dr.Frame({Tech()}).events.empty());
+  const int64_t t_ok = dr.t_us;
+  EXPECT_TRUE(dr.FrameAt(t_ok + 1'000'000, {}).has_event("rearmed"));
+}
+
+// ---- latched states, stops ---------------------------------------------------------------------
+
+TEST(ConfirmationTest, FaultIsLatchedUntilResetAndResetNeverMoves) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  dr.HoldUntilStart();
+  dr.m.MotionStarted(dr.now());
+  Decision f = dr.m.MotionFault(dr.now(), "position feedback frozen");
+  EXPECT_EQ(f.kind, Kind::kStop);
+  EXPECT_EQ(f.reason, "position feedback frozen");
+  EXPECT_EQ(Kinds(f), (std::vector<std::string>{"stop", "fault"}));
+  EXPECT_EQ(dr.m.state(), State::kFault);
+  for (int k = 0; k < 600; ++k) {  // 20 s of perfect OK frames, ticks, a done report
+    Decision d = dr.Frame({Tech()});
+    EXPECT_EQ(d.kind, Kind::kNone);
+    EXPECT_EQ(dr.m.state(), State::kFault);
+    EXPECT_EQ(dr.m.Tick(dr.now()).kind, Kind::kNone);
+  }
+  EXPECT_EQ(dr.m.MotionDone(dr.now()).kind, Kind::kNone);
+  EXPECT_EQ(dr.m.OperatorStop(dr.now()).kind, Kind::kStop);
+  EXPECT_EQ(dr.m.state(), State::kFault);  // a stop does not weaken the latch
+  EXPECT_EQ(dr.m.MotionStarted(dr.now()).kind, Kind::kStop);
+  EXPECT_EQ(dr.m.state(), State::kFault);
+  Decision r = dr.m.Reset(dr.now(), "service engineer");
+  EXPECT_EQ(r.kind, Kind::kNone);
+  EXPECT_EQ(Kinds(r), (std::vector<std::string>{"reset"}));
+  EXPECT_EQ(r.events[0].reason, "service engineer");
+  EXPECT_EQ(r.events[0].evidence["from"], "fault");
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+  EXPECT_FALSE(dr.m.request().has_value());
+  // Reset never leads to moving: a motion report right after it is a fault.
+  EXPECT_EQ(dr.m.MotionStarted(dr.now()).kind, Kind::kStop);
+  EXPECT_EQ(dr.m.state(), State::kFault);
+}
+
+TEST(ConfirmationTest, ResetDuringMotionStopsAndGoesIdle) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  dr.HoldUntilStart();
+  dr.m.MotionStarted(dr.now());
+  Decision r = dr.m.Reset(dr.now(), "console reset");
+  EXPECT_EQ(r.kind, Kind::kStop);
+  EXPECT_EQ(Kinds(r), (std::vector<std::string>{"stop", "reset"}));
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+  EXPECT_FALSE(dr.m.armed());
+}
+
+TEST(ConfirmationTest, OperatorStopDuringWarningAndMovingStopsLatched) {
+  for (bool moving : {false, true}) {
+    SCOPED_TRACE(moving ? "moving" : "warning");
+    Driver dr;
+    dr.HoldUntilConfirmed();
+    if (moving) {
+      dr.HoldUntilStart();
+      dr.m.MotionStarted(dr.now());
+    }
+    Decision s = dr.m.OperatorStop(dr.now());
+    EXPECT_EQ(s.kind, Kind::kStop);
+    EXPECT_EQ(s.reason, "operator stop");
+    EXPECT_EQ(Kinds(s), (std::vector<std::string>{"stop", "cancelled"}));
+    EXPECT_EQ(dr.m.state(), State::kCancelled);
+    for (int k = 0; k < 300; ++k) {
+      Decision d = dr.Frame({Tech()});
+      EXPECT_NE(d.kind, Kind::kStartMotion);
+      EXPECT_EQ(dr.m.state(), State::kCancelled);
+    }
+    dr.m.Reset(dr.now(), "operator");
+    EXPECT_EQ(dr.m.state(), State::kIdle);
+  }
+}
+
+TEST(ConfirmationTest, OperatorStopInIdleLatchesToo) {
+  Driver dr;
+  EXPECT_EQ(dr.m.OperatorStop(dr.now()).kind, Kind::kStop);
+  EXPECT_EQ(dr.m.state(), State::kCancelled);
+  for (int k = 0; k < 200; ++k) dr.Frame({Tech()});
+  EXPECT_EQ(dr.m.state(), State::kCancelled);
+}
+
+TEST(ConfirmationTest, HoldModeEnableLostStopsAfterMoreThanMaxGapFrames) {
+  for (bool moving : {false, true}) {
+    SCOPED_TRACE(moving ? "moving" : "warning");
+    Driver dr;
+    dr.HoldUntilConfirmed();
+    if (moving) {
+      dr.HoldUntilStart();
+      dr.m.MotionStarted(dr.now());
+    }
+    const State s = dr.m.state();
+    EXPECT_EQ(dr.Frame({}).kind, Kind::kNone);
+    EXPECT_EQ(dr.Frame({}).kind, Kind::kNone);
+    EXPECT_EQ(dr.m.state(), s);
+    Decision d = dr.Frame({});
+    EXPECT_EQ(d.kind, Kind::kStop);
+    EXPECT_EQ(d.reason, "enable lost");
+    EXPECT_EQ(dr.m.state(), State::kCancelled);
+  }
+  // Another hand's OK is not the enable.
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  dr.HoldUntilStart();
+  dr.m.MotionStarted(dr.now());
+  dr.Frame({Tech(kTrack + 1)});
+  dr.Frame({Tech(kTrack + 1)});
+  EXPECT_EQ(dr.Frame({Tech(kTrack + 1)}).reason, "enable lost");
+}
+
+TEST(ConfirmationTest, HoldModeNeedsNoDepthDuringMotion) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  dr.HoldUntilStart();
+  dr.m.MotionStarted(dr.now());
+  HandCandidate moving_hand = Tech(kTrack, Vec3d(0, 0, 400));  // the table moves under it
+  moving_hand.target_from_depth = false;
+  moving_hand.hand_height_mm = 5.0;
+  for (int k = 0; k < 100; ++k) EXPECT_EQ(dr.Frame({moving_hand}).kind, Kind::kNone);
+  EXPECT_EQ(dr.m.state(), State::kMoving);
+}
+
+TEST(ConfirmationTest, TriggerModeDoesNotNeedTheSign) {
+  ConfirmationOptions o;
+  o.enable = EnableMode::kTrigger;
+  Driver dr(o);
+  dr.HoldUntilConfirmed();
+  const int64_t tc = dr.t_us;
+  for (int k = 0; k < 10; ++k) EXPECT_EQ(dr.Frame({}).kind, Kind::kNone);
+  EXPECT_EQ(dr.FrameAt(tc + 1'000'000, {}).kind, Kind::kStartMotion);
+  dr.m.MotionStarted(dr.now());
+  for (int k = 0; k < 150; ++k) EXPECT_EQ(dr.Frame({}).kind, Kind::kNone);
+  EXPECT_EQ(dr.m.state(), State::kMoving);
+  // The camera still matters (rule 15).
+  Decision d = dr.Frame({}, 1, /*healthy=*/false);
+  EXPECT_EQ(d.kind, Kind::kStop);
+  EXPECT_EQ(d.reason, "camera unhealthy");
+}
+
+TEST(ConfirmationTest, StaleCameraStopsOnTick) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  dr.HoldUntilStart();
+  dr.m.MotionStarted(dr.now());
+  const int64_t t_frame = dr.t_us;
+  EXPECT_EQ(dr.m.Tick(Timestamp{t_frame + 100'000}).kind, Kind::kNone);  // 100 ms: still fresh
+  Decision d = dr.m.Tick(Timestamp{t_frame + 100'001});
+  EXPECT_EQ(d.kind, Kind::kStop);
+  EXPECT_EQ(d.reason, "camera stale");
+  EXPECT_EQ(dr.m.state(), State::kCancelled);
+  // A stale camera during a dwell cancels it.
+  Driver dr2;
+  dr2.Frame({Tech()});
+  EXPECT_EQ(dr2.m.Tick(Timestamp{dr2.t_us + 150'000}).events.at(0).reason, "camera stale");
+  EXPECT_EQ(dr2.m.state(), State::kIdle);
+}
+
+TEST(ConfirmationTest, NonMonotonicFramesCancelOrStop) {
+  Driver dr;
+  for (int k = 0; k < 10; ++k) dr.Frame({Tech()});
+  Decision d =
+      dr.m.Observe(WorkflowObservation{Timestamp{dr.t_us + kFrameUs}, dr.frame, true, {Tech()}});
+  EXPECT_EQ(d.events.at(0).reason, "frame id not increasing");
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+  Driver dr2;
+  dr2.HoldUntilConfirmed();
+  Decision s =
+      dr2.m.Observe(WorkflowObservation{Timestamp{dr2.t_us - 1}, dr2.frame + 1, true, {Tech()}});
+  EXPECT_EQ(s.kind, Kind::kStop);
+  EXPECT_EQ(s.reason, "timestamp not increasing");
+}
+
+TEST(ConfirmationTest, ProtocolErrorsFault) {
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  Decision d = dr.m.MotionStarted(dr.now());  // before start_motion
+  EXPECT_EQ(d.kind, Kind::kStop);
+  EXPECT_EQ(d.reason, "motion started without a request");
+  EXPECT_EQ(dr.m.state(), State::kFault);
+  Driver dr2;
+  EXPECT_EQ(dr2.m.MotionDone(dr2.now()).reason, "motion done without a motion");
+  EXPECT_EQ(dr2.m.state(), State::kFault);
+}
+
+// ---- sinks -------------------------------------------------------------------------------------
+
+struct RecordingSink : EventSink {
+  std::vector<WorkflowEvent> events;
+  void OnEvent(const WorkflowEvent& e) override { events.push_back(e); }
+};
+
+TEST(ConfirmationTest, SinksReceiveEveryEventInOrder) {
+  RecordingSink a, b;
+  Driver dr;
+  dr.m.AddSink(&a);
+  dr.m.AddSink(&b);
+  std::vector<WorkflowEvent> returned;
+  auto keep = [&](const Decision& d) {
+    returned.insert(returned.end(), d.events.begin(), d.events.end());
+  };
+  for (int k = 0; k < 200; ++k) keep(dr.Frame({Tech()}));
+  keep(dr.m.MotionStarted(dr.now()));
+  keep(dr.m.MotionDone(dr.now()));
+  ASSERT_EQ(a.events.size(), returned.size());
+  ASSERT_EQ(b.events.size(), returned.size());
+  std::vector<std::string> kinds;
+  for (size_t i = 0; i < returned.size(); ++i) {
+    EXPECT_EQ(a.events[i].kind, returned[i].kind);
+    EXPECT_EQ(a.events[i].t, returned[i].t);
+    kinds.push_back(returned[i].kind);
+  }
+  EXPECT_EQ(kinds, (std::vector<std::string>{"pending", "confirmed", "warning", "start_motion",
+                                             "moving", "done"}));
+}
+
+// ---- options -----------------------------------------------------------------------------------
+
+TEST(ConfirmationTest, OptionsAreValidated) {
+  auto bad = [](auto mutate, const char* field) {
+    ConfirmationOptions o;
+    mutate(o);
+    EXPECT_THAT(ConfirmationMachine::Create(o).status(),
+                StatusIs(StatusCode::kInvalidArgument, HasSubstr(field)));
+  };
+  bad([](ConfirmationOptions& o) { o.hold_s = 0; }, "hold_s");
+  bad([](ConfirmationOptions& o) { o.hold_s = std::nan(""); }, "hold_s");
+  bad([](ConfirmationOptions& o) { o.max_gap_frames = -1; }, "max_gap_frames");
+  bad([](ConfirmationOptions& o) { o.max_spread_mm = 0; }, "max_spread_mm");
+  bad([](ConfirmationOptions& o) { o.ok_threshold = 1.5; }, "ok_threshold");
+  bad([](ConfirmationOptions& o) { o.min_hand_height_mm = -1; }, "min_hand_height_mm");
+  bad([](ConfirmationOptions& o) { o.min_depth_valid_fraction = 2; }, "min_depth_valid_fraction");
+  bad([](ConfirmationOptions& o) { o.warning_s = 0.999; }, "rule 13");
+  bad([](ConfirmationOptions& o) { o.rearm_clear_s = -1; }, "rearm_clear_s");
+  bad([](ConfirmationOptions& o) { o.max_frame_age_s = 0; }, "max_frame_age_s");
+  GPOS_EXPECT_OK(ConfirmationMachine::Create({}));
+  EXPECT_EQ(ParseEnableMode("trigger").value(), EnableMode::kTrigger);
+  EXPECT_THAT(ParseEnableMode("toggle").status(),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("'toggle'")));
+  EXPECT_EQ(ConfirmationOptions{}.ToJson()["enable"], "hold");
+}
+
+// ---- the (state, event) -> state table ---------------------------------------------------------
+
+enum class From { kIdle, kPending, kWarning, kWarningStarted, kMoving, kDone, kCancelled, kFault };
+
+Driver Reach(From from) {
+  Driver dr;
+  if (from == From::kIdle) return dr;
+  dr.Frame({Tech()});
+  if (from == From::kPending) return dr;
+  dr.HoldUntilConfirmed();
+  if (from == From::kWarning) return dr;
+  dr.HoldUntilStart();
+  if (from == From::kWarningStarted) return dr;
+  dr.m.MotionStarted(dr.now());
+  for (int k = 0; k < 10; ++k) dr.Frame({Tech()});
+  if (from == From::kMoving) return dr;
+  if (from == From::kDone) {
+    dr.m.MotionDone(dr.now());
+  } else if (from == From::kCancelled) {
+    dr.m.OperatorStop(dr.now());
+  } else {
+    dr.m.MotionFault(dr.now(), "overspeed");
+  }
+  return dr;
+}
+
+struct Row {
+  From from;
+  const char* event;
+  State to;
+  Kind decision;
+};
+
+Decision Apply(Driver& dr, const std::string& event) {
+  if (event == "ok") return dr.Frame({Tech()});
+  if (event == "gap3") return dr.Frame({}, 3);  // 3 frame ids without the OK
+  if (event == "unhealthy") return dr.Frame({Tech()}, 1, false);
+  if (event == "stale") return dr.m.Tick(Timestamp{dr.t_us + 100'001});
+  if (event == "started") return dr.m.MotionStarted(dr.now());
+  if (event == "done") return dr.m.MotionDone(dr.now());
+  if (event == "fault") return dr.m.MotionFault(dr.now(), "table fault");
+  if (event == "stop") return dr.m.OperatorStop(dr.now());
+  if (event == "cancel") return dr.m.Cancel(dr.now(), "manual table input");
+  if (event == "reset") return dr.m.Reset(dr.now(), "reset");
+  ADD_FAILURE() << event;
+  return {};
+}
+
+const char* FromName(From f) {
+  const char* names[] = {"idle",   "pending", "warning",   "warning(started)",
+                         "moving", "done",    "cancelled", "fault"};
+  return names[static_cast<int>(f)];
+}
+
+TEST(ConfirmationTest, StateEventTable) {
+  using S = State;
+  const Kind N = Kind::kNone, X = Kind::kStop;
+  const std::vector<Row> table = {
+      // from idle (armed)
+      {From::kIdle, "ok", S::kPending, N},
+      {From::kIdle, "gap3", S::kIdle, N},
+      {From::kIdle, "unhealthy", S::kIdle, N},
+      {From::kIdle, "stale", S::kIdle, N},
+      {From::kIdle, "started", S::kFault, X},
+      {From::kIdle, "done", S::kFault, X},
+      {From::kIdle, "fault", S::kFault, X},
+      {From::kIdle, "stop", S::kCancelled, X},
+      {From::kIdle, "cancel", S::kCancelled, X},
+      {From::kIdle, "reset", S::kIdle, N},
+      // from pending
+      {From::kPending, "ok", S::kPending, N},
+      {From::kPending, "gap3", S::kIdle, N},
+      {From::kPending, "unhealthy", S::kIdle, N},
+      {From::kPending, "stale", S::kIdle, N},
+      {From::kPending, "started", S::kFault, X},
+      {From::kPending, "done", S::kFault, X},
+      {From::kPending, "fault", S::kFault, X},
+      {From::kPending, "stop", S::kCancelled, X},
+      {From::kPending, "cancel", S::kCancelled, X},
+      {From::kPending, "reset", S::kIdle, N},
+      // from warning, before start_motion
+      {From::kWarning, "ok", S::kWarning, N},
+      {From::kWarning, "gap3", S::kCancelled, X},
+      {From::kWarning, "unhealthy", S::kCancelled, X},
+      {From::kWarning, "stale", S::kCancelled, X},
+      {From::kWarning, "started", S::kFault, X},
+      {From::kWarning, "done", S::kFault, X},
+      {From::kWarning, "fault", S::kFault, X},
+      {From::kWarning, "stop", S::kCancelled, X},
+      {From::kWarning, "cancel", S::kCancelled, X},
+      {From::kWarning, "reset", S::kIdle, X},
+      // from warning, start_motion sent
+      {From::kWarningStarted, "ok", S::kWarning, N},
+      {From::kWarningStarted, "gap3", S::kCancelled, X},
+      {From::kWarningStarted, "unhealthy", S::kCancelled, X},
+      {From::kWarningStarted, "stale", S::kCancelled, X},
+      {From::kWarningStarted, "started", S::kMoving, N},
+      {From::kWarningStarted, "done", S::kFault, X},
+      {From::kWarningStarted, "fault", S::kFault, X},
+      {From::kWarningStarted, "stop", S::kCancelled, X},
+      {From::kWarningStarted, "cancel", S::kCancelled, X},
+      {From::kWarningStarted, "reset", S::kIdle, X},
+      // from moving
+      {From::kMoving, "ok", S::kMoving, N},
+      {From::kMoving, "gap3", S::kCancelled, X},
+      {From::kMoving, "unhealthy", S::kCancelled, X},
+      {From::kMoving, "stale", S::kCancelled, X},
+      {From::kMoving, "started", S::kFault, X},
+      {From::kMoving, "done", S::kDone, N},
+      {From::kMoving, "fault", S::kFault, X},
+      {From::kMoving, "stop", S::kCancelled, X},
+      {From::kMoving, "cancel", S::kCancelled, X},
+      {From::kMoving, "reset", S::kIdle, X},
+      // from done (the hand still up)
+      {From::kDone, "ok", S::kDone, N},
+      {From::kDone, "gap3", S::kDone, N},
+      {From::kDone, "unhealthy", S::kDone, N},
+      {From::kDone, "stale", S::kDone, N},
+      {From::kDone, "started", S::kFault, X},
+      {From::kDone, "done", S::kFault, X},
+      {From::kDone, "fault", S::kFault, X},
+      {From::kDone, "stop", S::kCancelled, X},
+      {From::kDone, "cancel", S::kCancelled, X},
+      {From::kDone, "reset", S::kIdle, N},
+      // from cancelled (latched)
+      {From::kCancelled, "ok", S::kCancelled, N},
+      {From::kCancelled, "gap3", S::kCancelled, N},
+      {From::kCancelled, "unhealthy", S::kCancelled, N},
+      {From::kCancelled, "stale", S::kCancelled, N},
+      {From::kCancelled, "started", S::kFault, X},
+      {From::kCancelled, "done", S::kCancelled, N},
+      {From::kCancelled, "fault", S::kFault, X},
+      {From::kCancelled, "stop", S::kCancelled, X},
+      {From::kCancelled, "cancel", S::kCancelled, X},
+      {From::kCancelled, "reset", S::kIdle, N},
+      // from fault (latched)
+      {From::kFault, "ok", S::kFault, N},
+      {From::kFault, "gap3", S::kFault, N},
+      {From::kFault, "unhealthy", S::kFault, N},
+      {From::kFault, "stale", S::kFault, N},
+      {From::kFault, "started", S::kFault, X},
+      {From::kFault, "done", S::kFault, N},
+      {From::kFault, "fault", S::kFault, X},
+      {From::kFault, "stop", S::kFault, X},
+      {From::kFault, "cancel", S::kFault, X},
+      {From::kFault, "reset", S::kIdle, N},
+  };
+  EXPECT_EQ(table.size(), 8u * 10u);  // every (state, event) pair
+  for (const Row& row : table) {
+    SCOPED_TRACE(std::string(FromName(row.from)) + " + " + row.event);
+    Driver dr = Reach(row.from);
+    const State before = dr.m.state();
+    const Decision d = Apply(dr, row.event);
+    EXPECT_EQ(dr.m.state(), row.to) << "got " << dr.m.state_name();
+    EXPECT_EQ(d.kind, row.decision) << "got " << DecisionKindName(d.kind);
+    if (d.kind == Kind::kStop) {
+      EXPECT_FALSE(d.reason.empty());
+      EXPECT_TRUE(d.has_event("stop"));
+    }
+    // Every state change and every decision is an event (and so an audit record).
+    if (dr.m.state() != before || d.kind != Kind::kNone) {
+      EXPECT_FALSE(d.events.empty());
+    }
+    if (!d.events.empty()) {
+      EXPECT_EQ(d.events.back().state, dr.m.state_name());
+    }
+  }
+}
+
+// ---- property: start_motion only when every precondition held over the whole dwell -------------
+
+struct LogEntry {
+  enum Type { kObs, kTick, kStarted, kDone, kFault, kStop, kReset } type;
+  WorkflowObservation obs;  // kObs
+  Timestamp t;              // the call's time
+  Decision d;
+};
+
+// An independent reading of SAFETY.md rules 5-8, 13, 14, 17 over the log; returns "" when the
+// start_motion at log[k_start] is justified, else what was violated.
+std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
+                       const ConfirmationOptions& o) {
+  const MotionRequest& r = *log[k_start].d.request;
+  const int64_t hold_us = std::llround(o.hold_s * 1e6);
+  const int64_t t_c = r.confirmed_at.us;
+  const int64_t t_s = t_c - std::llround(r.dwell_s * 1e6);
+  if (log[k_start].type != LogEntry::kObs) return "start_motion not on a frame";
+  // Locate the dwell's first and last frames.
+  int64_t i_c = -1, i_s = -1;
+  for (int64_t i = static_cast<int64_t>(k_start); i >= 0; --i) {
+    if (log[i].type != LogEntry::kObs) continue;
+    if (i_c < 0 && log[i].obs.frame == r.frame && log[i].obs.t.us == t_c) i_c = i;
+    if (i_c >= 0 && log[i].obs.t.us == t_s) {
+      i_s = i;
+      break;
+    }
+  }
+  if (i_c < 0 || i_s < 0) return "dwell frames not found";
+  if (t_c - t_s < hold_us) return "dwell shorter than hold_s";
+  auto prev_obs = [&](int64_t i) -> const WorkflowObservation* {
+    for (int64_t j = i - 1; j >= 0; --j)
+      if (log[j].type == LogEntry::kObs) return &log[j].obs;
+    return nullptr;
+  };
+  auto good_frame = [&](int64_t i) {
+    const WorkflowObservation* p = prev_obs(i);
+    const WorkflowObservation& ob = log[i].obs;
+    return ob.camera_healthy && (!p || (ob.frame > p->frame && ob.t.us > p->t.us));
+  };
+  auto is_ok = [&](const HandCandidate& h) {
+    return h.ok && std::isfinite(h.ok_score) && h.ok_score >= o.ok_threshold;
+  };
+  auto eligible = [&](const HandCandidate& h) {
+    return h.technician && is_ok(h) && h.target_scanner_mm && h.target_from_depth &&
+           h.target_scanner_mm->allFinite() &&
+           h.depth_valid_fraction >= o.min_depth_valid_fraction && h.hand_height_mm &&
+           *h.hand_height_mm >= o.min_hand_height_mm;
+  };
+  auto last_good_frame_before = [&](int64_t i) -> std::optional<int64_t> {
+    for (int64_t j = i - 1; j >= 0; --j)
+      if (log[j].type == LogEntry::kObs && good_frame(j)) return log[j].obs.t.us;
+    return std::nullopt;
+  };
+  // The dwell: every entry from i_s to i_c.
+  std::vector<Vec3d> targets;
+  FrameId last_ok = -1;
+  for (int64_t i = i_s; i <= i_c; ++i) {
+    const LogEntry& e = log[i];
+    if (e.type == LogEntry::kTick) {
+      auto lg = last_good_frame_before(i + 1);
+      if (!lg || e.t.us - *lg > std::llround(o.max_frame_age_s * 1e6)) return "stale during dwell";
+      continue;
+    }
+    if (e.type != LogEntry::kObs) return "a caller action during the dwell";
+    if (!good_frame(i)) return "bad frame during the dwell";
+    int n_ok = 0;
+    const HandCandidate* mine = nullptr;
+    for (const HandCandidate& h : e.obs.hands) {
+      if (h.technician && is_ok(h)) ++n_ok;
+      if (h.track_id == r.track_id && !mine) mine = &h;
+    }
+    if (n_ok > 1) return "two OK hands during the dwell";
+    if (n_ok == 1 && !(mine && mine->technician && is_ok(*mine)))
+      return "another track's OK during the dwell";
+    if (mine && !eligible(*mine)) return "the track not eligible during the dwell";
+    if (mine) {
+      if (last_ok >= 0 && e.obs.frame - last_ok - 1 > o.max_gap_frames) return "gap in the dwell";
+      last_ok = e.obs.frame;
+      targets.push_back(*mine->target_scanner_mm);
+      Vec3d mean = Vec3d::Zero();
+      for (const Vec3d& v : targets) mean += v;
+      mean /= static_cast<double>(targets.size());
+      for (const Vec3d& v : targets)
+        if ((v - mean).norm() > o.max_spread_mm) return "spread over the limit during the dwell";
+    } else if (last_ok >= 0 && e.obs.frame - last_ok > o.max_gap_frames) {
+      return "gap in the dwell";
+    }
+    if ((i == i_s || i == i_c) && !mine) return "the dwell does not start and end on the OK";
+  }
+  Vec3d mean = Vec3d::Zero();
+  for (const Vec3d& v : targets) mean += v;
+  mean /= static_cast<double>(targets.size());
+  if (!mean.isApprox(r.target_scanner_mm, 1e-9) && (mean - r.target_scanner_mm).norm() > 1e-9)
+    return "request target is not the dwell mean";
+  // The warning: from i_c to the start, no action, no stale tick, frames good, enable held.
+  FrameId last_enable = r.frame;
+  for (size_t i = static_cast<size_t>(i_c) + 1; i <= k_start; ++i) {
+    const LogEntry& e = log[i];
+    if (e.type == LogEntry::kTick) {
+      auto lg = last_good_frame_before(static_cast<int64_t>(i) + 1);
+      if (!lg || e.t.us - *lg > std::llround(o.max_frame_age_s * 1e6)) return "stale in warning";
+      continue;
+    }
+    if (e.type != LogEntry::kObs) return "a caller action during the warning";
+    if (!good_frame(static_cast<int64_t>(i))) return "bad frame during the warning";
+    if (o.enable == EnableMode::kHold) {
+      bool seen = false;
+      for (const HandCandidate& h : e.obs.hands)
+        seen = seen || (h.track_id == r.track_id && h.technician && is_ok(h));
+      if (seen)
+        last_enable = e.obs.frame;
+      else if (e.obs.frame - last_enable > o.max_gap_frames)
+        return "enable lost during the warning";
+    }
+  }
+  if (log[k_start].obs.t.us - t_c < std::llround(o.warning_s * 1e6)) return "warning too short";
+  // Armed: after the last done / reset, the technician OK signs were absent for rearm_clear_s.
+  int64_t k_end = -1;
+  for (int64_t i = i_s - 1; i >= 0; --i)
+    if (log[i].type == LogEntry::kDone || log[i].type == LogEntry::kReset) {
+      k_end = i;
+      break;
+    }
+  // Every stop (operator, enable lost, stale, fault...) before the dwell was followed by a Reset.
+  int64_t last_stop = -1, last_reset = -1;
+  for (int64_t i = 0; i < i_s; ++i) {
+    if (log[i].d.kind == Kind::kStop) last_stop = i;
+    if (log[i].type == LogEntry::kReset) last_reset = i;
+  }
+  if (last_stop >= 0 && last_reset < last_stop) return "no reset since the last stop";
+  if (k_end >= 0) {
+    int64_t clear_since = log[k_end].t.us;
+    bool armed = false;
+    for (int64_t j = k_end + 1; j < i_s && !armed; ++j) {
+      if (log[j].type != LogEntry::kObs) continue;
+      bool any_ok = false;
+      for (const HandCandidate& h : log[j].obs.hands) any_ok = any_ok || (h.technician && is_ok(h));
+      if (!good_frame(j) || any_ok) {
+        clear_since = log[j].obs.t.us;
+        continue;
+      }
+      if (log[j].obs.t.us - clear_since >= std::llround(o.rearm_clear_s * 1e6)) armed = true;
+    }
+    if (!armed) return "not re-armed since the last motion";
+  }
+  return "";
+}
+
+TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
+  std::mt19937 rng(7767517);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.8);
+  constexpr int kEpisodes = 400;
+  int starts = 0, motions_done = 0, refusals = 0, cancels = 0, episodes_with_start = 0;
+  for (int episode = 0; episode < kEpisodes; ++episode) {
+    ConfirmationOptions o;
+    const double holds[] = {3.0, 1.0, 0.5};
+    o.hold_s = holds[episode % 3];
+    o.max_gap_frames = static_cast<int>(rng() % 4);
+    o.enable = (rng() % 2) ? EnableMode::kHold : EnableMode::kTrigger;
+    o.rearm_clear_s = (rng() % 2) ? 1.0 : 0.3;
+    const bool patient_only = episode % 10 == 9;
+    const double q = episode % 2 == 0 ? 0.1 : 1.0;  // clean and noisy scenes: rates of faults x q
+    ConfirmationMachine m = Make(o);
+    std::vector<LogEntry> log;
+    auto record = [&](LogEntry::Type type, Timestamp t, Decision d,
+                      const WorkflowObservation* obs = nullptr) {
+      LogEntry e{type, obs ? *obs : WorkflowObservation{}, t, std::move(d)};
+      log.push_back(std::move(e));
+      return log.back().d.kind;
+    };
+    FrameId frame = 0;
+    int64_t t_us = 1'000'000;
+    int64_t track = 1;
+    bool up = false;
+    Vec3d base(u(rng) * 200, 50, -400 + u(rng) * 400);
+    double drift = 0;
+    int drift_frames = 0, miss_frames = 0;
+    for (int k = 0; k < 900; ++k) {
+      // Frame id and time, with drops and rare non-monotonic glitches.
+      frame += (u(rng) < 0.03) ? 2 + static_cast<int>(rng() % 3) : 1;
+      t_us += kFrameUs + static_cast<int64_t>((u(rng) - 0.5) * 4000);
+      WorkflowObservation obs;
+      obs.frame = (u(rng) < 0.002) ? frame - 1 : frame;
+      obs.t = Timestamp{(u(rng) < 0.002) ? t_us - 50'000 : t_us};
+      obs.camera_healthy = u(rng) > 0.005 * q;
+      // The technician's hand goes up and down; sometimes the tracker renumbers it.
+      if (up ? u(rng) < 0.01 : u(rng) < 0.04) up = !up;
+      if (u(rng) < 0.003) ++track;
+      if (drift_frames > 0) {
+        --drift_frames;
+        base.z() += drift;
+      } else if (u(rng) < 0.004) {
+        drift = 0.4 + u(rng);
+        drift_frames = 20 + static_cast<int>(rng() % 40);
+      }
+      // Detector misses come in bursts of 1-4 frames.
+      if (miss_frames > 0) {
+        --miss_frames;
+      } else if (u(rng) < 0.01) {
+        miss_frames = 1 + static_cast<int>(rng() % 4);
+      }
+      if (up && !patient_only && miss_frames == 0) {
+        HandCandidate h = Tech(track, base + Vec3d(noise(rng), noise(rng), noise(rng)));
+        h.ok = u(rng) > 0.02 * q;
+        h.ok_score = h.ok ? (u(rng) < 0.1 * q ? 0.45 : 0.5 + 0.5 * u(rng)) : 0.5 * u(rng);
+        h.target_from_depth = u(rng) > 0.01 * q;
+        h.depth_valid_fraction = u(rng) > 0.01 * q ? 0.9 : 0.1;
+        if (u(rng) < 0.01 * q) h.hand_height_mm = 3.0;
+        if (u(rng) < 0.003 * q) h.hand_height_mm.reset();
+        if (u(rng) < 0.002) h.target_scanner_mm = Vec3d(std::nan(""), 0, 0);
+        if (u(rng) < 0.002) h.technician = false;  // association flips to the patient
+        obs.hands.push_back(h);
+      }
+      if (u(rng) < 0.01 * q) obs.hands.push_back(Tech(100 + track, base + Vec3d(300, 0, 0)));
+      if (u(rng) < 0.05) {
+        HandCandidate other = Tech(200 + track, base + Vec3d(0, 0, 100));
+        other.ok = false;
+        other.ok_score = 0.1;
+        obs.hands.push_back(other);
+      }
+      if (patient_only ? u(rng) < 0.8 : u(rng) < 0.1) {
+        HandCandidate p = Tech(300, base);
+        p.technician = false;
+        obs.hands.push_back(p);
+      }
+      std::shuffle(obs.hands.begin(), obs.hands.end(), rng);
+      const Kind kind = record(LogEntry::kObs, obs.t, m.Observe(obs), &obs);
+      for (const auto& e : log.back().d.events) {
+        refusals += e.kind == "refused";
+        cancels += e.kind == "cancelled";
+      }
+      if (kind == Kind::kStartMotion) {
+        ++starts;
+        const std::string why = CheckStart(log, log.size() - 1, o);
+        EXPECT_EQ(why, "") << "episode " << episode << " frame " << obs.frame;
+        if (u(rng) < 0.9) record(LogEntry::kStarted, obs.t, m.MotionStarted(obs.t));
+      }
+      // The caller's side.
+      const Timestamp now{t_us + 1000};
+      if (u(rng) < 0.5) record(LogEntry::kTick, now, m.Tick(now));
+      if (u(rng) < 0.003) {
+        const Timestamp late{t_us + 150'000};
+        record(LogEntry::kTick, late, m.Tick(late));
+      }
+      const State s = m.state();
+      if (s == State::kMoving && u(rng) < 0.02) {
+        record(LogEntry::kDone, now, m.MotionDone(now));
+        ++motions_done;
+      } else if ((s == State::kMoving || s == State::kWarning) && u(rng) < 0.002) {
+        record(LogEntry::kStop, now, m.OperatorStop(now));
+      } else if (s == State::kMoving && u(rng) < 0.002) {
+        record(LogEntry::kFault, now, m.MotionFault(now, "overspeed"));
+      } else if ((s == State::kCancelled || s == State::kFault) && u(rng) < 0.01) {
+        record(LogEntry::kReset, now, m.Reset(now, "console"));
+      } else if ((s == State::kIdle || s == State::kPending) && u(rng) < 0.0005) {
+        record(LogEntry::kStop, now, m.OperatorStop(now));
+      }
+    }
+    bool any = false;
+    for (const LogEntry& e : log) any = any || e.d.kind == Kind::kStartMotion;
+    episodes_with_start += any;
+    if (patient_only) {
+      EXPECT_FALSE(any) << "episode " << episode << ": a patient-only scene moved";
+    }
+  }
+  // The random scenes exercised both sides.
+  EXPECT_GE(starts, 100);
+  EXPECT_GE(motions_done, 50);
+  EXPECT_GE(refusals, 100);
+  EXPECT_GE(cancels, 100);
+  std::printf(
+      "property: %d start_motion decisions (%d episodes of %d), %d motions done, %d "
+      "refusals, %d cancellations checked\n",
+      starts, episodes_with_start, kEpisodes, motions_done, refusals, cancels);
+}
+
+}  // namespace
+}  // namespace gpos::workflow
