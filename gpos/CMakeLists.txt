@@ -14,4 +14,6 @@ add_subdirectory(stages/hands)
 # Runtime pieces (depth at the ring, scanner mapping, tracker, latest-frame slot) and the duty cycle.
 add_subdirectory(pipeline)
 add_subdirectory(workflow)
+# The patient table: controller interface, Modbus TCP client/server, simulated table (issue 6).
+add_subdirectory(control)
 add_subdirectory(train)

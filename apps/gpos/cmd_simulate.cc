@@ -260,8 +260,18 @@ void AddDemoCommand(CLI::App& app) {
       std::cout << "  target (surface through the ring, scanner mm) vs truth: median error "
                 << j["target_error_median_mm"].get<double>() << " mm, p95 " << j["target_error_p95_mm"].get<double>()
                 << " mm over " << j["target_error_frames"].get<int64_t>() << " frames\n";
-    std::cout << "  outputs:   " << ra.out << "/annotated.avi, results.jsonl, keyframe.png, summary.json\n"
-              << "(the confirmation workflow and the simulated table come with the next issue)\n";
+    if (j.contains("confirmed_at_s")) {
+      const Json& t = j["confirmed_target_scanner_mm"];
+      std::cout << "  workflow:  OK confirmed at " << j["confirmed_at_s"].get<double>() << " s (track #"
+                << j["confirmed_track"].get<int64_t>() << ", spread " << j["confirmed_spread_mm"].get<double>()
+                << " mm over the 3 s dwell); target " << t[0].get<double>() << ", " << t[1].get<double>() << ", "
+                << t[2].get<double>() << " mm (scanner frame)\n";
+    } else {
+      std::cout << "  workflow:  no confirmation (" << j["events"].size() << " events)\n";
+    }
+    std::cout << "  outputs:   " << ra.out << "/annotated.avi, results.jsonl, keyframe.png, audit.jsonl, summary.json\n"
+              << "(no table is connected yet: the motion gate and the simulated table come with the next step of "
+                 "issue 6, so nothing moves)\n";
   });
 }
 

@@ -20,6 +20,8 @@
 #include "gpos/io/frame_source.h"
 #include "gpos/pipeline/draw.h"
 #include "gpos/pipeline/latest_frame.h"
+#include "gpos/workflow/audit_log.h"
+#include "gpos/workflow/confirmation.h"
 
 namespace gpos::cli {
 
@@ -58,6 +60,43 @@ std::string OneLine(const pipeline::FrameResult& r, double ok_threshold) {
   return s;
 }
 
+// The perception's result reduced to what the confirmation workflow reads (confirmation.h).
+workflow::WorkflowObservation ToObservation(const pipeline::FrameResult& r, bool camera_healthy) {
+  workflow::WorkflowObservation o;
+  o.t = r.timestamp;
+  o.frame = r.frame_id;
+  o.camera_healthy = camera_healthy;
+  for (const pipeline::HandResult& h : r.hands) {
+    workflow::HandCandidate c;
+    c.track_id = h.track_id;
+    c.technician = h.technician;
+    c.ok_score = h.estimated ? h.est.ok_prob : 0.0;
+    c.ok = h.ok;
+    c.target_scanner_mm = h.target_scanner_mm_smoothed;
+    c.target_from_depth = h.target_source == "depth";
+    c.depth_valid_fraction = h.depth.valid_fraction;
+    c.hand_height_mm = h.hand_height_mm;
+    o.hands.push_back(c);
+  }
+  return o;
+}
+
+// Prints workflow events as they happen.
+class PrintSink : public workflow::EventSink {
+ public:
+  explicit PrintSink(bool quiet) : quiet_(quiet) {}
+  void OnEvent(const workflow::WorkflowEvent& e) override {
+    events.push_back(Json{{"t_s", e.t.seconds()}, {"kind", e.kind}, {"reason", e.reason}, {"state", e.state}});
+    if (quiet_) return;
+    std::cout << "workflow " << e.kind << (e.reason.empty() ? "" : " (" + e.reason + ")") << " at "
+              << e.t.seconds() << " s -> " << e.state << "\n";
+  }
+  Json events = Json::array();
+
+ private:
+  bool quiet_;
+};
+
 }  // namespace
 
 StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
@@ -88,6 +127,23 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   }
 
   GPOS_ASSIGN_OR_RETURN(workflow::DutyCycle duty, workflow::DutyCycle::Create(a.duty));
+  // The confirmation workflow on the perception's results. No table is connected yet (the table
+  // link comes with issue 6's motion gate): a confirmed request is reported and then cancelled
+  // with "no table connected", so nothing can move.
+  GPOS_ASSIGN_OR_RETURN(workflow::ConfirmationMachine fsm, workflow::ConfirmationMachine::Create(a.confirmation));
+  PrintSink print_sink(a.quiet);
+  fsm.AddSink(&print_sink);
+  std::unique_ptr<workflow::AuditLog> audit;
+  if (!a.out.empty()) {
+    workflow::AuditHeader h;
+    h.software = std::string("gpos run");
+    h.models = pipe->Describe();
+    h.calibration = Json{{"source", src->description()}, {"has_T_scanner_camera", src->T_scanner_from_camera().has_value()}};
+    h.config = a.confirmation.ToJson();
+    GPOS_ASSIGN_OR_RETURN(audit, workflow::AuditLog::Open(a.out + "/audit.jsonl", Timestamp{}, h));
+    fsm.AddSink(audit.get());
+  }
+  std::optional<workflow::MotionRequest> confirmed;
   const bool live = a.realtime || IsLiveSpec(a.source);
   pipeline::LatestSlot<Frame> slot;
   std::atomic<bool> stop{false};
@@ -151,6 +207,14 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       busy_ms += r.stage_ms["total"];
       detect_ms += r.stage_ms["detect"];
       duty.Report(t, r.n_technician > 0);
+      const workflow::Decision d = fsm.Observe(ToObservation(r, /*camera_healthy=*/true));
+      if (d.kind == workflow::Decision::Kind::kStartMotion && d.request) {
+        if (!confirmed) confirmed = d.request;
+        if (!a.quiet)
+          std::cout << "workflow: would move the table to bring (" << d.request->target_scanner_mm.transpose()
+                    << ") mm to the isocentre; no table connected, nothing moves\n";
+        fsm.Cancel(frame.timestamp, "no table connected");
+      }
     } else {
       r = pipe->Skip(frame);
     }
@@ -204,7 +268,15 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
                   {"compute_saved_fraction", n > 0 ? 1.0 - static_cast<double>(detector_runs) / n : 0.0},
                   {"dropped_stale_frames", slot.dropped_count()},
                   {"mean_run_ms", mean_run_ms},
-                  {"ok_frames", ok_frames}};
+                  {"ok_frames", ok_frames},
+                  {"events", print_sink.events}};
+  if (confirmed) {
+    summary["confirmed_at_s"] = confirmed->confirmed_at.seconds();
+    summary["confirmed_track"] = confirmed->track_id;
+    summary["confirmed_target_scanner_mm"] =
+        Json{confirmed->target_scanner_mm.x(), confirmed->target_scanner_mm.y(), confirmed->target_scanner_mm.z()};
+    summary["confirmed_spread_mm"] = confirmed->spread_mm;
+  }
   int64_t main_track = 0;
   int main_count = 0;
   for (const auto& [id, c] : ok_tracks)

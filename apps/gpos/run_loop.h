@@ -3,7 +3,10 @@
 // annotated video (annotated.avi, MJPG), the per-frame results (results.jsonl), the frame with the
 // highest OK score annotated (keyframe.png) and a summary (summary.json: frames, pipeline runs,
 // the compute the duty cycle saved, dropped stale frames, and on sources with ground truth the
-// target error against the truth surface point over the frames with an OK target).
+// target error against the truth surface point over the frames with an OK target). The
+// confirmation workflow (workflow/confirmation.h) runs on the results: its events are printed and,
+// with an output folder, written to the audit log (audit.jsonl); with no table connected a
+// confirmed request is reported and cancelled, so nothing moves.
 #pragma once
 
 #include <string>
@@ -11,6 +14,7 @@
 #include "gpos/core/json.h"
 #include "gpos/core/status.h"
 #include "gpos/pipeline/pipeline.h"
+#include "gpos/workflow/confirmation.h"
 #include "gpos/workflow/duty_cycle.h"
 
 namespace gpos::cli {
@@ -26,6 +30,7 @@ struct RunArgs {
   double fps = 30.0;  // annotated video
   pipeline::PipelineOptions p;
   workflow::DutyCycleOptions duty;
+  workflow::ConfirmationOptions confirmation;
 };
 
 // Runs until the source ends (or --limit); the summary is returned and, with an output folder,
