@@ -28,5 +28,6 @@ void AddEvalCommand(CLI::App& app);
 void AddExportCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);
 void AddRunCommand(CLI::App& app);
+void AddTableSimCommand(CLI::App& app);
 
 }  // namespace gpos::cli

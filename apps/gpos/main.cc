@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   gpos::cli::AddExportCommand(app);
   gpos::cli::AddBenchCommand(app);
   gpos::cli::AddRunCommand(app);
+  gpos::cli::AddTableSimCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

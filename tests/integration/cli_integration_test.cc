@@ -38,7 +38,7 @@ TEST(CliTest, HelpShowsEveryCommandWithExamples) {
   for (const char* c : {"simulate", "record", "version", "demo", "Examples"}) EXPECT_THAT(r.out, HasSubstr(c));
   for (const char* sub : {"simulate scenario", "simulate dataset", "simulate preview", "record", "demo",
                           "train detector", "train landmarks", "train pose", "train gesture", "eval detector",
-                          "eval hands", "eval benchmark", "export", "bench models", "bench pipeline", "run"}) {
+                          "eval hands", "eval benchmark", "export", "bench models", "bench pipeline", "run", "table-sim"}) {
     CliRun h = Gpos(std::string(sub) + " --help");
     EXPECT_EQ(h.code, 0) << sub;
     EXPECT_THAT(h.out, HasSubstr("Example")) << sub;
@@ -94,6 +94,16 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   r = Gpos("eval benchmark --data /nonexistent/bench --quiet");
   EXPECT_NE(r.code, 0);
   EXPECT_THAT(r.out, HasSubstr("/nonexistent/bench"));
+  r = Gpos("table-sim --key short --duration 0.1");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("at least 16 bytes"));
+  r = Gpos("table-sim --port 0 --key 0123456789abcdef --duration 0.3 --status-hz 0 --fault no_such_fault");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("no_such_fault"));
+  r = Gpos("table-sim --port 0 --key 0123456789abcdef --duration 0.3 --status-hz 0");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("Modbus TCP on 127.0.0.1:"));
+  EXPECT_THAT(r.out, HasSubstr("shut down"));
   r = Gpos("bench pipeline --hands 9");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("--hands"));
