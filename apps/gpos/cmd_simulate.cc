@@ -14,9 +14,6 @@
 #include "gpos/sim/dataset.h"
 #include "gpos/sim/preview.h"
 #include "gpos/sim/scenario.h"
-#include "gpos/stages/detector/draw.h"
-#include "gpos/stages/detector/hand_detector.h"
-#include "gpos/stages/hands/hand_models.h"
 #include <opencv2/imgproc.hpp>
 
 namespace gpos::cli {

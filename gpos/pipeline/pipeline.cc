@@ -58,7 +58,7 @@ Json FrameResult::ToJson() const {
     Json j{{"track_id", h.track_id},
            {"body_index", h.det.body_index},  // "index" in bodies_and_bed
            {"score", h.det.score},
-           {"box", Json{h.det.box.x0, h.det.box.y0, h.det.box.x1, h.det.box.y1}},
+           {"box", BoxToJson(h.det.box)},
            {"angle_deg", h.det.angle_deg},
            {"assoc_px", Vec(h.det.assoc_px)},
            {"patient", h.det.is_patient},
@@ -96,7 +96,7 @@ Json FrameResult::ToJson() const {
     others.push_back(Json{{"index", i},
                           {"category", d.category == 2 ? "body" : "bed"},
                           {"score", d.score},
-                          {"box", Json{d.box.x0, d.box.y0, d.box.x1, d.box.y1}},
+                          {"box", BoxToJson(d.box)},
                           {"patient", d.is_patient}});
   }
   Json stages = Json::object();
@@ -305,8 +305,6 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     I.Localize(frame, &h);
   }
   // best_hand: the technician hand with the highest OK score, OK or not (the image-level score).
-  r.best_hand = -1;
-  r.max_ok_score = 0;
   for (int i : order)
     if (r.best_hand < 0 || r.hands[i].est.ok_prob > r.max_ok_score) {
       r.best_hand = i;

@@ -22,14 +22,6 @@ using ::gpos::testing::StatusIs;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-fs::path TempDir(const std::string& name) {
-  fs::path p =
-      fs::temp_directory_path() / ("gpos_audit_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
-
 std::string ReadAll(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), {});
@@ -68,7 +60,8 @@ TEST(AuditLogTest, FormatsIsoUtc) {
 }
 
 TEST(AuditLogTest, AppendsParseableLinesAndReopenAppends) {
-  const fs::path dir = TempDir("append");
+  const gpos::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const fs::path path = dir / "audit.jsonl";
   {
     GPOS_ASSERT_OK_AND_ASSIGN(
@@ -122,7 +115,8 @@ TEST(AuditLogTest, AppendsParseableLinesAndReopenAppends) {
 }
 
 TEST(AuditLogTest, PartialLastLineIsKeptAndTheNextRecordStartsANewLine) {
-  const fs::path dir = TempDir("partial");
+  const gpos::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const fs::path path = dir / "audit.jsonl";
   { std::ofstream(path, std::ios::binary) << "{\"record\":\"event\",\"kind\":\"pend"; }
   {
@@ -138,7 +132,8 @@ TEST(AuditLogTest, PartialLastLineIsKeptAndTheNextRecordStartsANewLine) {
 }
 
 TEST(AuditLogTest, InvalidUtf8IsReplacedNotThrown) {
-  const fs::path dir = TempDir("utf8");
+  const gpos::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const fs::path path = dir / "audit.jsonl";
   GPOS_ASSERT_OK_AND_ASSIGN(auto log, AuditLog::Open(path.string(), Timestamp{1}, Header()));
   GPOS_ASSERT_OK(
@@ -150,7 +145,8 @@ TEST(AuditLogTest, InvalidUtf8IsReplacedNotThrown) {
 }
 
 TEST(AuditLogTest, RecordsTheMachinesEventsWithEvidence) {
-  const fs::path dir = TempDir("fsm");
+  const gpos::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const fs::path path = dir / "audit.jsonl";
   GPOS_ASSERT_OK_AND_ASSIGN(auto log, AuditLog::Open(path.string(), Timestamp{0}, Header()));
   GPOS_ASSERT_OK_AND_ASSIGN(ConfirmationMachine m, ConfirmationMachine::Create({}));
@@ -194,7 +190,8 @@ TEST(AuditLogTest, RecordsTheMachinesEventsWithEvidence) {
 }
 
 TEST(AuditLogTest, BadPathsGiveClearErrors) {
-  const fs::path dir = TempDir("bad");
+  const gpos::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   EXPECT_THAT(
       AuditLog::Open((dir / "missing" / "audit.jsonl").string(), Timestamp{}, Header()).status(),
       StatusIs(StatusCode::kNotFound, HasSubstr("missing/audit.jsonl")));

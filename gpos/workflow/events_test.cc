@@ -21,14 +21,6 @@ using ::gpos::testing::StatusIs;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-fs::path TempDir(const std::string& name) {
-  fs::path p =
-      fs::temp_directory_path() / ("gpos_events_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
-
 std::string ReadAll(const fs::path& p) {
   std::ifstream in(p);
   return std::string(std::istreambuf_iterator<char>(in), {});
@@ -65,7 +57,8 @@ TEST(EventsTest, SanitizeAndFindProgram) {
 }
 
 TEST(EventsTest, CommandSinkRunsTheTemplateInTheBackground) {
-  const fs::path dir = TempDir("cmd");
+  const gpos::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const fs::path out = dir / "said.txt";
   CommandSinkOptions o;
   o.commands["warning"] = "echo '{text}|{kind}|{reason}' >> " + out.string();
@@ -120,7 +113,8 @@ TEST(EventsTest, LightHookCallsOncePerChange) {
 }
 
 TEST(EventsTest, FileLightHookWritesTheState) {
-  const fs::path dir = TempDir("light");
+  const gpos::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const fs::path path = dir / "light";
   GPOS_ASSERT_OK_AND_ASSIGN(auto hook, FileLightHook::Create(path.string()));
   EXPECT_EQ(ReadAll(path), "off\n");  // start-up: off
