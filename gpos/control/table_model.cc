@@ -361,16 +361,22 @@ double TableModel::EffectiveLongitudinalTarget() const {
   return target_lon_;
 }
 
-void TableModel::LatchStop(StopCause cause, const std::string& detail) {
-  if (!stop_latched_) {
-    stop_latched_ = true;
-    if (stop_cause_ == StopCause::kNone) stop_cause_ = cause;
-  }
+// Ends any commanded motion; a table still in motion brakes (remembering where braking began, for
+// the overtravel figure). Shared by every latched stop and fault.
+void TableModel::BeginBraking() {
   if (moving_ || lon_.v != 0 || hgt_.v != 0) {
     if (!braking_) brake_start_x_ = lon_.x;
     braking_ = true;
   }
   moving_ = false;
+}
+
+void TableModel::LatchStop(StopCause cause, const std::string& detail) {
+  if (!stop_latched_) {
+    stop_latched_ = true;
+    if (stop_cause_ == StopCause::kNone) stop_cause_ = cause;
+  }
+  BeginBraking();
   TableEvent e;
   e.time = now_;
   e.code = cause == StopCause::kHeartbeatLost ? TableEventCode::kHeartbeatLost
@@ -386,11 +392,7 @@ void TableModel::LatchFault(FaultCode fault, const std::string& detail) {
   if (fault_ != FaultCode::kNone) return;
   fault_ = fault;
   if (stop_cause_ == StopCause::kNone) stop_cause_ = StopCause::kFault;
-  if (moving_ || lon_.v != 0 || hgt_.v != 0) {
-    if (!braking_) brake_start_x_ = lon_.x;
-    braking_ = true;
-  }
-  moving_ = false;
+  BeginBraking();
   TableEvent e;
   e.time = now_;
   e.code = TableEventCode::kFault;

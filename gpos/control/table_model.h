@@ -190,6 +190,7 @@ class TableModel {
   explicit TableModel(const TableModelOptions& options);
   void Tick();
   void Supervise();
+  void BeginBraking();
   void LatchStop(StopCause cause, const std::string& detail);
   void LatchFault(FaultCode fault, const std::string& detail);
   RejectReason Reject(RejectReason r, uint32_t id, uint32_t seq, const std::string& detail);
