@@ -9,3 +9,5 @@ gpos_add_test(shipped_models_test SRCS integration/shipped_models_test.cc
   DEPS gpos_detector gpos_train gpos_sim LABELS golden TIMEOUT 600)
 gpos_add_test(pipeline_integration_test SRCS integration/pipeline_integration_test.cc
   DEPS gpos_pipeline gpos_sim gpos_data gpos_io LABELS integration TIMEOUT 900)
+gpos_add_test(camera_faults_integration_test SRCS integration/camera_faults_integration_test.cc
+  DEPS gpos_io gpos_workflow LABELS integration)

@@ -252,9 +252,12 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
 
 }  // namespace
 
+void AddBenchScenariosCommand(CLI::App* bench);  // cmd_bench_scenarios.cc
+
 void AddBenchCommand(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "Measure speed");
   bench->require_subcommand(1);
+  AddBenchScenariosCommand(bench);
   auto* cmd = bench->add_subcommand("models", "Latency of every shipped model per backend and thread count");
   static BenchArgs a;
   cmd->add_option("--models", a.models, "folder with manifest.json")->capture_default_str();

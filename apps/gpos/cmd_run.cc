@@ -1,9 +1,12 @@
-// apps/gpos/cmd_run.cc: `gpos run --source SRC [--out DIR]` — the runtime pipeline live on a frame
-// source, with the duty cycle (workflow/duty_cycle.h), per-frame results printed at a readable
-// rate, and optionally an annotated video and the per-frame results as JSON lines (run_loop.h).
+// apps/gpos/cmd_run.cc: `gpos run --source SRC [--calib FILE] [--table modbus://HOST:PORT | sim]
+// [--out DIR]` — the whole system on a frame source: the runtime pipeline with the duty cycle
+// (workflow/duty_cycle.h), the confirmation workflow, and with a table the motion gate on the
+// table link; workflow and gate events printed as they happen, and with --out an annotated video,
+// the per-frame results, the audit log and a summary (run_loop.h).
 #include <iostream>
 
 #include "apps/gpos/commands.h"
+#include "apps/gpos/motion_link.h"
 #include "apps/gpos/run_loop.h"
 
 namespace gpos::cli {
@@ -32,12 +35,44 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_flag("--no-verify-models", [](int64_t) { a.p.verify_checksums = false; },
                 "run models without manifest checksums (development only)");
   cmd->add_flag("--quiet", a.quiet, "no per-frame lines");
+  cmd->add_option("--table", a.table,
+                  "the table: modbus://HOST:PORT (e.g. a 'gpos table-sim'), or sim (a simulated table in this process, "
+                  "on the twin's clock); none: nothing moves")
+      ->capture_default_str();
+  static std::string key_file;
+  cmd->add_option("--key-file", key_file, "the table's command MAC key (default: the development key of table-sim)");
+  cmd->add_option("--calib", a.calib, "calibration file (gpos calibrate); default: the source's own transform");
+  static std::string enable = "hold";
+  cmd->add_option("--enable", enable, "motion enable: hold (keep the OK during the motion) | trigger")->capture_default_str();
+  cmd->add_option("--hold", a.confirmation.hold_s, "confirmation dwell, s")->capture_default_str();
+  cmd->add_option("--warning", a.confirmation.warning_s, "pre-motion warning, s (>= 1)")->capture_default_str();
+  cmd->add_option("--operator-stop-at", a.operator_stop_at_s, "test: press the operator stop at this source time, s (-1: never)")
+      ->capture_default_str();
+  cmd->add_option("--camera-fault", a.camera_fault,
+                  "test: a camera / depth fault on the source, e.g. freeze@6, delay@6:200ms, rate@6:5fps, loss@0:30%, "
+                  "dropout@6-7, timeback@6, desync@6:66ms, holes@0, noise@0:5x, bias@0:3%");
+  cmd->add_option("--table-fault", a.table_fault, "test (--table sim): stall | wrong_direction | overspeed | frozen_feedback | drive");
+  cmd->add_option("--table-fault-after", a.table_fault_after_s, "... this long after the motion starts, s")->capture_default_str();
+  cmd->add_option("--manual-input-after", a.manual_input_after_s,
+                  "test (--table sim): manual table input this long after the motion starts, s (-1: never)")
+      ->capture_default_str();
   cmd->footer(
       "Examples:\n"
       "  gpos run --source sim:ok_hold --out runs/run_ok_hold\n"
       "  gpos run --source sim:idle --limit 300            # the duty cycle on an idle room\n"
-      "  gpos run --source openni2: --out runs/live");
+      "  gpos run --source openni2: --out runs/live\n"
+      "  gpos run --source 'sim:ok_hold?seed=3&hold=30' --table sim --out runs/closed_loop\n"
+      "  gpos table-sim --port 1502 --key-file table.key &  gpos run --source openni2: --calib calib.json \\\n"
+      "      --table modbus://127.0.0.1:1502 --key-file table.key --out runs/live");
   cmd->callback([] {
+    auto e = workflow::ParseEnableMode(enable);
+    if (!e.ok()) return Fail(e.status());
+    a.confirmation.enable = *e;
+    if (!key_file.empty()) {
+      auto k = ReadKeyFile(key_file);
+      if (!k.ok()) return Fail(k.status());
+      a.mac_key = *k;
+    }
     auto s = RunPipelineOnSource(a);
     if (!s.ok()) Fail(s.status());
   });

@@ -1,5 +1,4 @@
-// apps/gpos/cmd_simulate.cc: `gpos simulate {scenario,dataset,preview}` and (until the full
-// positioning demo exists) `gpos demo`.
+// apps/gpos/cmd_simulate.cc: `gpos simulate {scenario,dataset,preview}`.
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
@@ -199,77 +198,6 @@ void AddSimulateCommand(CLI::App& app) {
       std::cout << "wrote " << out << " (" << sheet->cols << "x" << sheet->rows << ")\n";
     });
   }
-}
-
-void AddDemoCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "demo", "Demo: render a digital-twin scenario, then run the runtime pipeline on it with the shipped models");
-  static std::string scenario = "ok_hold", out = "runs/demo", models = "models";
-  static uint64_t seed = 3;
-  static int threads = 2;
-  cmd->add_option("--scenario", scenario, "scenario to render")->capture_default_str();
-  cmd->add_option("--models", models, "folder with manifest.json and the models ('' = render only)")->capture_default_str();
-  cmd->add_option("--threads", threads, "backend threads per network")->capture_default_str();
-  cmd->add_option("--seed", seed, "seed")->capture_default_str();
-  cmd->add_option("--out", out, "output folder")->capture_default_str();
-  cmd->footer("Example:\n  gpos demo --scenario patient_ok --seed 5");
-  cmd->callback([] {
-    std::filesystem::create_directories(out);
-    sim::DomainOptions d;
-    std::string rec = out + "/" + scenario;
-    Status s = WriteScenarioRecording(scenario, seed, d, rec, /*overwrite=*/true, 2, false);
-    if (!s.ok()) return Fail(s);
-    sim::PreviewOptions po;
-    po.seed = seed;
-    auto sheet = sim::RenderPreviewSheet(po);
-    if (!sheet.ok()) return Fail(sheet.status());
-    std::string png = out + "/preview.png";
-    if (!cv::imwrite(png, *sheet)) return Fail(DataLossError(png + ": cannot write PNG"));
-    auto player = sim::ScenarioPlayer::Create(scenario, seed, d);
-    std::cout << "scenario " << scenario << " (seed " << seed << "): " << player->info().description << "\n"
-              << "  expected: " << player->info().expected_outcome << ", " << player->info().expected_motions
-              << " motion(s)\n";
-    if (player->target_scanner_mm()) {
-      const Vec3d t = *player->target_scanner_mm();
-      std::cout << "  true ring centre (scanner frame): " << t.x() << ", " << t.y() << ", " << t.z() << " mm\n";
-    }
-    std::cout << "  recording: " << rec << " (" << player->frame_count() << " frames at " << player->fps() << " FPS)\n"
-              << "  preview:   " << png << "\n";
-    if (models.empty()) return;
-    // The runtime pipeline (gpos run) on the recording: detector, patient filter, landmarks, pose +
-    // gesture, ring centre, depth through the ring, scanner mm, tracks; the duty cycle on.
-    RunArgs ra;
-    ra.source = "recording:" + rec;
-    ra.out = out + "/pipeline";
-    ra.quiet = true;
-    ra.print_summary = false;
-    ra.p.models_dir = models;
-    ra.p.threads = threads;
-    auto summary = RunPipelineOnSource(ra);
-    if (!summary.ok()) return Fail(summary.status());
-    const Json& j = *summary;
-    std::cout << "  pipeline:  " << j["frames"].get<int64_t>() << " frames, " << j["pipeline_runs"].get<int64_t>()
-              << " pipeline runs (" << j["mean_run_ms"].get<double>() << " ms each; the duty cycle saved "
-              << 100.0 * j["compute_saved_fraction"].get<double>() << " %)\n"
-              << "  OK seen on " << j["ok_frames"].get<int>() << " frames, " << j["ok_track_frames"].get<int>()
-              << " of them from track #" << j["ok_track"].get<int64_t>() << "\n";
-    if (j.contains("target_error_median_mm"))
-      std::cout << "  target (surface through the ring, scanner mm) vs truth: median error "
-                << j["target_error_median_mm"].get<double>() << " mm, p95 " << j["target_error_p95_mm"].get<double>()
-                << " mm over " << j["target_error_frames"].get<int64_t>() << " frames\n";
-    if (j.contains("confirmed_at_s")) {
-      const Json& t = j["confirmed_target_scanner_mm"];
-      std::cout << "  workflow:  OK confirmed at " << j["confirmed_at_s"].get<double>() << " s (track #"
-                << j["confirmed_track"].get<int64_t>() << ", spread " << j["confirmed_spread_mm"].get<double>()
-                << " mm over the 3 s dwell); target " << t[0].get<double>() << ", " << t[1].get<double>() << ", "
-                << t[2].get<double>() << " mm (scanner frame)\n";
-    } else {
-      std::cout << "  workflow:  no confirmation (" << j["events"].size() << " events)\n";
-    }
-    std::cout << "  outputs:   " << ra.out << "/annotated.avi, results.jsonl, keyframe.png, audit.jsonl, summary.json\n"
-              << "(no table is connected yet: the motion gate and the simulated table come with the next step of "
-                 "issue 6, so nothing moves)\n";
-  });
 }
 
 }  // namespace gpos::cli

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "apps/gpos/commands.h"
+#include "apps/gpos/motion_link.h"
 #include "gpos/control/modbus_table_server.h"
 
 namespace gpos::cli {
@@ -40,12 +41,7 @@ StatusOr<control::InjectedFault> ParseFault(const std::string& s) {
 
 Status RunTableSim(TableSimArgs a) {
   if (!a.key_file.empty()) {
-    std::ifstream f(a.key_file);
-    if (!f) return NotFoundError("--key-file: cannot read " + a.key_file);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    a.key = ss.str();
-    while (!a.key.empty() && (a.key.back() == '\n' || a.key.back() == '\r')) a.key.pop_back();
+    GPOS_ASSIGN_OR_RETURN(a.key, ReadKeyFile(a.key_file));
   }
   if (a.key.size() < 16)
     return InvalidArgumentError("table-sim: the command MAC key must be at least 16 bytes (--key or --key-file), got " +

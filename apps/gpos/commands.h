@@ -29,5 +29,6 @@ void AddExportCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);
 void AddRunCommand(CLI::App& app);
 void AddTableSimCommand(CLI::App& app);
+void AddCalibrateCommand(CLI::App& app);
 
 }  // namespace gpos::cli

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   gpos::cli::AddBenchCommand(app);
   gpos::cli::AddRunCommand(app);
   gpos::cli::AddTableSimCommand(app);
+  gpos::cli::AddCalibrateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

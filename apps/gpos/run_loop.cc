@@ -16,12 +16,16 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 
+#include "apps/gpos/motion_link.h"
 #include "gpos/eval/stats.h"
+#include "gpos/io/fault_source.h"
+#include "gpos/io/frame_fingerprint.h"
 #include "gpos/io/frame_source.h"
 #include "gpos/pipeline/draw.h"
 #include "gpos/pipeline/latest_frame.h"
 #include "gpos/workflow/audit_log.h"
 #include "gpos/workflow/confirmation.h"
+#include "gpos/sim/sim_source.h"
 
 namespace gpos::cli {
 
@@ -97,10 +101,45 @@ class PrintSink : public workflow::EventSink {
   bool quiet_;
 };
 
+double WallMs(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+control::GateStopCause CauseOfWorkflowStop(const std::string& reason) {
+  if (reason == "operator stop") return control::GateStopCause::kOperatorStop;
+  if (reason == "enable lost") return control::GateStopCause::kEnableLost;
+  if (reason.rfind("camera", 0) == 0) return control::GateStopCause::kCameraUnhealthy;
+  return control::GateStopCause::kOther;
+}
+
+StatusOr<control::InjectedFault> ParseTableFault(const std::string& s) {
+  for (control::InjectedFault f : {control::InjectedFault::kStall, control::InjectedFault::kWrongDirection,
+                                   control::InjectedFault::kOverspeed, control::InjectedFault::kFrozenFeedback,
+                                   control::InjectedFault::kDrive})
+    if (s == control::InjectedFaultName(f)) return f;
+  return InvalidArgumentError("--table-fault: '" + s +
+                              "' is not one of stall, wrong_direction, overspeed, frozen_feedback, drive");
+}
+
+std::optional<Vec3d> TruthVec(const std::optional<Json>& t, const char* key) {
+  if (!t || !t->contains(key) || !(*t)[key].is_array() || (*t)[key].size() != 3) return std::nullopt;
+  const Json& v = (*t)[key];
+  return Vec3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+}
+
+Json Vec3ToJson(const Vec3d& v) { return Json{v.x(), v.y(), v.z()}; }
+
 }  // namespace
 
 StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   GPOS_ASSIGN_OR_RETURN(std::unique_ptr<io::FrameSource> src, io::OpenFrameSource(a.source));
+  io::FaultyFrameSource* faulty = nullptr;  // with --camera-fault: the wrapper (arrival times)
+  if (!a.camera_fault.empty()) {
+    GPOS_ASSIGN_OR_RETURN(io::FaultSpec spec, io::ParseFaultSpec(a.camera_fault));
+    GPOS_ASSIGN_OR_RETURN(std::unique_ptr<io::FaultyFrameSource> w, io::FaultyFrameSource::Create(std::move(src), spec));
+    faulty = w.get();
+    src = std::move(w);
+  }
   GPOS_ASSIGN_OR_RETURN(std::unique_ptr<pipeline::Pipeline> pipe, pipeline::Pipeline::Create(a.p));
   GPOS_RETURN_IF_ERROR(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
   std::cerr << "source: " << src->description() << (src->has_depth() ? "" : " (no depth: no targets)") << "\n"
@@ -109,6 +148,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
             << (a.p.verify_checksums ? ", checksums verified" : ", checksums NOT verified") << ")\n";
   if (!src->T_scanner_from_camera())
     std::cerr << "warning: the source has no T_scanner_camera: hands are found but no target is given\n";
+  const bool live = a.realtime || IsLiveSpec(a.source);
+  sim::SimFrameSource* twin = dynamic_cast<sim::SimFrameSource*>(faulty ? faulty->inner() : src.get());
+  GPOS_ASSIGN_OR_RETURN(workflow::CameraHealthMonitor camera_health, workflow::CameraHealthMonitor::Create(a.camera));
 
   std::ofstream jsonl;
   cv::VideoWriter video;
@@ -117,34 +159,80 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     std::error_code ec;
     std::filesystem::create_directories(a.out, ec);
     if (ec) return UnavailableError("run: cannot create " + a.out + ": " + ec.message());
-    jsonl_path = a.out + "/results.jsonl";
-    jsonl.open(jsonl_path);
-    if (!jsonl) return UnavailableError("run: cannot write " + jsonl_path);
+    if (a.write_results) {
+      jsonl_path = a.out + "/results.jsonl";
+      jsonl.open(jsonl_path);
+      if (!jsonl) return UnavailableError("run: cannot write " + jsonl_path);
+    }
     video_path = a.out + "/annotated.avi";
-    if (!video.open(video_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), a.fps,
-                    cv::Size(src->camera().width_px, src->camera().height_px)))
+    if (a.write_video && !video.open(video_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), a.fps,
+                                     cv::Size(src->camera().width_px, src->camera().height_px)))
       return UnavailableError("run: cannot open the video writer for " + video_path + " (MJPG)");
   }
 
+  // One clock for the workflow, the gate and the table: virtual (each frame's capture time) for
+  // non-live sources with the simulated table or no table, steady otherwise (run_loop.h "Time").
+  const bool virtual_time = !live && (a.table.empty() || a.table == "sim");
+  ManualClock virtual_clock;
+  SteadyClock steady;
+  const Clock* clock = virtual_time ? static_cast<const Clock*>(&virtual_clock) : &steady;
+
+  std::unique_ptr<MotionLink> link;
+  std::optional<control::InjectedFault> table_fault;
+  if (!a.table_fault.empty()) {
+    GPOS_ASSIGN_OR_RETURN(control::InjectedFault f, ParseTableFault(a.table_fault));
+    table_fault = f;
+  }
+  if (!a.table.empty()) {
+    MotionLinkOptions lo;
+    lo.table = a.table;
+    if (!a.mac_key.empty()) lo.mac_key = a.mac_key;
+    lo.gate = a.gate;
+    lo.sim_model = a.sim_model;
+    if (twin) {
+      // The simulated table in the twin's room: its bore face, a travel that reaches the twin's
+      // table (which starts 20-350 mm in front of the gantry).
+      const sim::RoomSpec& room = twin->player().base_spec().room;
+      lo.sim_initial = room.table;
+      lo.sim_model.bore_face_mm = room.gantry_face_z_m * 1e3;
+      lo.sim_model.longitudinal_min_mm = std::min(lo.sim_model.longitudinal_min_mm, -1500.0);
+    }
+    GPOS_ASSIGN_OR_RETURN(link, MotionLink::Open(lo, clock));
+    std::cerr << "table: " << link->description() << (virtual_time ? " (virtual time: the frames' clock)" : "")
+              << "\n";
+    if ((table_fault || a.manual_input_after_s >= 0) && !link->sim_table())
+      return InvalidArgumentError("--table-fault / --manual-input-after need --table sim");
+  } else if (table_fault || a.manual_input_after_s >= 0) {
+    return InvalidArgumentError("--table-fault / --manual-input-after need --table sim");
+  }
+
   GPOS_ASSIGN_OR_RETURN(workflow::DutyCycle duty, workflow::DutyCycle::Create(a.duty));
-  // The confirmation workflow on the perception's results. No table is connected yet (the table
-  // link comes with issue 6's motion gate): a confirmed request is reported and then cancelled
-  // with "no table connected", so nothing can move.
   GPOS_ASSIGN_OR_RETURN(workflow::ConfirmationMachine fsm, workflow::ConfirmationMachine::Create(a.confirmation));
   PrintSink print_sink(a.quiet);
   fsm.AddSink(&print_sink);
   std::unique_ptr<workflow::AuditLog> audit;
   if (!a.out.empty()) {
     workflow::AuditHeader h;
-    h.software = std::string("gpos run");
+    h.software = a.software;
     h.models = pipe->Describe();
     h.calibration = Json{{"source", src->description()}, {"has_T_scanner_camera", src->T_scanner_from_camera().has_value()}};
     h.config = a.confirmation.ToJson();
-    GPOS_ASSIGN_OR_RETURN(audit, workflow::AuditLog::Open(a.out + "/audit.jsonl", Timestamp{}, h));
+    if (link) h.config["table"] = link->description();
+    GPOS_ASSIGN_OR_RETURN(audit, workflow::AuditLog::Open(a.out + "/audit.jsonl", clock->Now(), h));
     fsm.AddSink(audit.get());
   }
+  // The gate's start-up verdicts (SAFETY 9): the models were verified on load (or not), the
+  // calibration is the source's own (the twin's truth, a recording's camera file) until --calib.
+  control::GateInputs inputs;
+  inputs.calibration_ok = src->T_scanner_from_camera().has_value();
+  inputs.models_ok = a.p.verify_checksums;
+  inputs.audit_ok = audit != nullptr;
+  std::string inputs_reason;
+  if (!inputs.calibration_ok) inputs_reason += "no calibration; ";
+  if (!inputs.models_ok) inputs_reason += "model checksums not verified; ";
+  if (!inputs.audit_ok) inputs_reason += "no audit log (--out); ";
+
   std::optional<workflow::MotionRequest> confirmed;
-  const bool live = a.realtime || IsLiveSpec(a.source);
   pipeline::LatestSlot<Frame> slot;
   std::atomic<bool> stop{false};
   Status capture_status = OkStatus();
@@ -185,6 +273,153 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   double busy_ms = 0, detect_ms = 0;
   auto last_print = std::chrono::steady_clock::now() - std::chrono::hours(1);
   Status result = OkStatus();
+
+  // The closed loop's record.
+  Json camera_events = Json::array();
+  Json commands = Json::array(), stops = Json::array(), refusals = Json::array(), gate_events = Json::array();
+  int motions = 0, arrivals = 0;
+  std::optional<Vec3d> truth_at_confirmation;     // truth surface point under the ring (scanner mm)
+  std::optional<TableState> table_at_confirmation;  // the table then
+  std::optional<Json> arrival;                    // final table, error
+  std::optional<Timestamp> motion_started_at, last_enable_t, fault_injected_at, manual_at;
+  bool operator_stop_done = false, reset_done = false;
+  std::optional<Timestamp> last_stop_at;
+  std::vector<double> start_latency_ms, stop_latency_ms;
+  std::chrono::steady_clock::time_point frame_wall;
+  bool snap_confirmed = false;
+  int snap_motions = 0, snap_stops = 0, snap_arrivals = 0;
+
+  auto drain_gate = [&] {
+    if (!link) return;
+    for (const control::GateEvent& e : link->gate().TakeEvents()) {
+      gate_events.push_back(Json{{"t_s", e.t.seconds()}, {"kind", control::GateEventKindName(e.kind)}, {"detail", e.detail}});
+      if (!a.quiet) std::cout << "gate " << control::GateEventKindName(e.kind) << " at " << e.t.seconds() << " s: " << e.detail << "\n";
+      if (audit) audit->Append("gate", e.t, Json{{"kind", control::GateEventKindName(e.kind)}, {"detail", e.detail}}).IgnoreError();
+    }
+  };
+  // Sends a stop to the gate for the workflow's stop decision; records the latency from `since`
+  // (the event that called for it: the last enable frame, the operator's press) to the stop on
+  // the wire: the virtual part (frames) plus the wall time of processing and sending.
+  auto send_stop = [&](Timestamp now, control::GateStopCause cause, const std::string& why, Timestamp since) {
+    if (!link) return;
+    const bool was_moving = link->gate().state() == control::GateState::kMoving;
+    link->gate().Stop(now, cause, why);
+    const double ms = SecondsBetween(since, now) * 1e3 + WallMs(frame_wall, std::chrono::steady_clock::now());
+    Json sj = {{"t_s", now.seconds()}, {"cause", control::GateStopCauseName(cause)}, {"reason", why},
+               {"while_moving", was_moving}, {"latency_ms", ms}, {"by", "workflow"}};
+    if (const auto& st = link->gate().last_status())
+      sj["table_at_stop"] = {{"position_mm", st->position_mm}, {"height_mm", st->height_mm}};
+    stops.push_back(sj);
+    if (was_moving) stop_latency_ms.push_back(ms);
+    last_stop_at = now;
+  };
+  // Acts on a workflow decision.
+  std::function<void(const workflow::Decision&, Timestamp)> act = [&](const workflow::Decision& d, Timestamp now) {
+    if (d.kind == workflow::Decision::Kind::kStartMotion && d.request) {
+      if (!confirmed) confirmed = d.request;
+      if (!link) {
+        if (!a.quiet)
+          std::cout << "workflow: would move the table to bring (" << d.request->target_scanner_mm.transpose()
+                    << ") mm to the isocentre; no table connected, nothing moves\n";
+        act(fsm.Cancel(now, "no table connected"), now);
+        return;
+      }
+      control::GateRequest req;
+      req.target_scanner_mm = d.request->target_scanner_mm;
+      req.track_id = static_cast<int>(d.request->track_id);
+      req.confirmed_at = d.request->confirmed_at;
+      const Status s = link->gate().Start(now, req);
+      const Timestamp due = Timestamp{d.request->confirmed_at.us + static_cast<int64_t>(a.confirmation.warning_s * 1e6 + 0.5)};
+      const double ms = SecondsBetween(due, now) * 1e3 + WallMs(frame_wall, std::chrono::steady_clock::now());
+      if (s.ok()) {
+        ++motions;
+        motion_started_at = now;
+        start_latency_ms.push_back(ms);
+        const control::ExpectedMotion& e = *link->gate().expected();
+        commands.push_back(Json{{"t_s", now.seconds()},
+                                {"command_id", e.command_id},
+                                {"target_scanner_mm", Vec3ToJson(e.target_scanner_mm)},
+                                {"from", {{"position_mm", e.start.position_mm}, {"height_mm", e.start.height_mm}}},
+                                {"to", {{"position_mm", e.target.position_mm}, {"height_mm", e.target.height_mm}}},
+                                {"expected_s", e.expected_s},
+                                {"latency_ms", ms}});
+        if (!a.quiet)
+          std::cout << "table: moving to " << e.target.position_mm << " mm, height " << e.target.height_mm
+                    << " mm (command " << e.command_id << ", expected " << e.expected_s << " s)\n";
+        act(fsm.MotionStarted(now), now);
+      } else {
+        refusals.push_back(Json{{"t_s", now.seconds()}, {"reason", s.message()}});
+        if (!a.quiet) std::cout << "gate refused: " << s.message() << "\n";
+        act(fsm.Cancel(now, "gate refused: " + s.message()), now);
+      }
+    } else if (d.kind == workflow::Decision::Kind::kStop) {
+      const control::GateStopCause cause = CauseOfWorkflowStop(d.reason);
+      Timestamp since = now;
+      if (cause == control::GateStopCause::kEnableLost && last_enable_t) since = *last_enable_t;
+      if (cause == control::GateStopCause::kOperatorStop && a.operator_stop_at_s >= 0)
+        since = Timestamp::FromSeconds(a.operator_stop_at_s);
+      send_stop(now, cause, d.reason, since);
+    }
+  };
+
+  std::function<void(Timestamp)> gate_tick = [&](Timestamp now) {
+    const control::TickResult tr = link->gate().Tick(now);
+    if (tr.arrived) {
+      ++arrivals;
+      const control::TableStatus& st = *link->gate().last_status();
+      Json j = {{"t_s", now.seconds()}, {"table", {{"position_mm", st.position_mm}, {"height_mm", st.height_mm}}}};
+      if (truth_at_confirmation && table_at_confirmation) {
+        const Vec3d moved = *truth_at_confirmation +
+                            Vec3d(0, st.height_mm - table_at_confirmation->height_mm,
+                                  st.position_mm - table_at_confirmation->position_mm);
+        j["truth_point_after_scanner_mm"] = Vec3ToJson(moved);
+        j["error_mm"] = std::hypot(moved.y(), moved.z());
+        j["lateral_offset_mm"] = moved.x();
+      }
+      arrival = j;
+      if (!a.quiet)
+        std::cout << "table: arrived at " << st.position_mm << " mm, height " << st.height_mm << " mm"
+                  << (j.contains("error_mm") ? ", target point " + std::to_string(j["error_mm"].get<double>()) +
+                                                   " mm from the isocentre (y, z)"
+                                             : std::string())
+                  << "\n";
+      act(fsm.MotionDone(now), now);
+    } else if (tr.stopped) {
+      Json sj = {{"t_s", now.seconds()}, {"cause", control::GateStopCauseName(tr.cause)}, {"reason", tr.detail},
+                 {"while_moving", true}, {"by", "gate"}};
+      if (const auto& st = link->gate().last_status())
+        sj["table_at_stop"] = {{"position_mm", st->position_mm}, {"height_mm", st->height_mm}};
+      stops.push_back(sj);
+      last_stop_at = now;
+      const bool fault = tr.cause != control::GateStopCause::kManualInput &&
+                         tr.cause != control::GateStopCause::kCameraUnhealthy &&
+                         tr.cause != control::GateStopCause::kOperatorStop;
+      const std::string why = std::string(control::GateStopCauseName(tr.cause)) + ": " + tr.detail;
+      act(fault ? fsm.MotionFault(now, why) : fsm.Cancel(now, why), now);
+    }
+    if (twin && link->gate().last_status())
+      twin->SetTable(TableState{link->gate().last_status()->position_mm, link->gate().last_status()->height_mm});
+    drain_gate();
+  };
+
+  // One heartbeat with no frame: the camera's staleness, the workflow's timers, the gate's
+  // heartbeat and supervision.
+  std::optional<Timestamp> last_tick;
+  std::string last_camera_reason = "no frames yet";
+  std::function<void(Timestamp)> heartbeat = [&](Timestamp k) {
+    last_tick = k;
+    const workflow::CameraVerdict v = camera_health.Check(k);
+    frame_wall = std::chrono::steady_clock::now();
+    if (link) {
+      control::GateInputs in = inputs;
+      in.camera_healthy = v.healthy;
+      in.reason = inputs_reason + (v.healthy ? "" : "camera: " + v.reason);
+      link->gate().SetInputs(in);
+    }
+    act(fsm.Tick(k), k);
+    if (link) gate_tick(k);
+  };
+
   while (a.limit < 0 || n < a.limit) {
     auto f = next_frame();
     if (!f.ok()) {
@@ -192,10 +427,66 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       break;
     }
     if (!*f) break;
-    const Frame& frame = **f;
+    Frame& frame = **f;
+    frame_wall = std::chrono::steady_clock::now();
+    if (!virtual_time && !live) frame.timestamp = steady.Now();  // a replay on the steady clock: arrival time
+    const Timestamp now = virtual_time ? (faulty ? faulty->arrival() : frame.timestamp) : steady.Now();
+    // The heartbeat between frames (SAFETY 2, 11): on virtual time, the ticks a 20 Hz heartbeat
+    // would have made since the last frame (a dropout or a delay shows here, as on a live system).
+    if (virtual_time && last_tick) {
+      for (Timestamp k{last_tick->us + 50000}; k < now; k.us += 50000) {
+        virtual_clock.Set(k);
+        heartbeat(k);
+      }
+    }
+    if (virtual_time) virtual_clock.Set(now);
     const double t = frame.timestamp.seconds();
+    const workflow::CameraVerdict verdict = camera_health.OnFrame(
+        {frame.id, frame.timestamp, faulty ? faulty->last_depth_capture() : std::nullopt, now, io::FrameFingerprint(frame)});
+    const bool camera_healthy = verdict.healthy;
+    if (!camera_healthy && verdict.reason != last_camera_reason) {
+      camera_events.push_back(Json{{"t_s", now.seconds()}, {"frame", frame.id}, {"reason", verdict.reason}});
+      if (audit) audit->Append("camera", now, Json{{"healthy", false}, {"reason", verdict.reason}}).IgnoreError();
+    } else if (camera_healthy && !last_camera_reason.empty() && audit) {
+      audit->Append("camera", now, Json{{"healthy", true}}).IgnoreError();
+    }
+    last_camera_reason = camera_healthy ? "" : verdict.reason;
+    if (link) {
+      control::GateInputs in = inputs;
+      in.camera_healthy = camera_healthy;
+      in.reason = inputs_reason + (camera_healthy ? "" : "camera: " + verdict.reason);
+      link->gate().SetInputs(in);
+    }
+    // Injected events (fault runs).
+    if (link && a.operator_stop_at_s >= 0 && !operator_stop_done && t >= a.operator_stop_at_s) {
+      operator_stop_done = true;
+      if (!a.quiet) std::cout << "operator: stop pressed at " << t << " s\n";
+      act(fsm.OperatorStop(now), now);
+    }
+    if (link && motion_started_at && link->sim_table()) {
+      const double since = SecondsBetween(*motion_started_at, now);
+      if (table_fault && !fault_injected_at && since >= a.table_fault_after_s) {
+        fault_injected_at = now;
+        link->sim_table()->WithModel([&](control::TableModel& m) { m.InjectFault(*table_fault); });
+        if (!a.quiet) std::cout << "table-sim: fault " << control::InjectedFaultName(*table_fault) << " injected at " << t << " s\n";
+      }
+      if (a.manual_input_after_s >= 0 && !manual_at && since >= a.manual_input_after_s) {
+        manual_at = now;
+        link->sim_table()->WithModel([&](control::TableModel& m) { m.ManualInput(5.0, 0.0); });
+        if (!a.quiet) std::cout << "table-sim: manual input at " << t << " s\n";
+      }
+    }
+    if (link && a.reset_after_stop && last_stop_at && !reset_done && SecondsBetween(*last_stop_at, now) >= 2.0 &&
+        link->gate().state() != control::GateState::kMoving) {
+      reset_done = true;
+      const Status rs = link->gate().Reset(now);
+      act(fsm.Reset(now, rs.ok() ? "operator reset" : "operator reset (gate: " + rs.message() + ")"), now);
+    }
+
     pipeline::FrameResult r;
-    const bool run = a.no_duty_cycle || duty.ShouldRun(t);
+    const bool busy = fsm.state() != workflow::State::kIdle ||
+                      (link && link->gate().state() == control::GateState::kMoving);
+    const bool run = a.no_duty_cycle || busy || duty.ShouldRun(t);
     if (run) {
       auto pr = pipe->Process(frame);
       if (!pr.ok()) {
@@ -207,35 +498,50 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       busy_ms += r.stage_ms["total"];
       detect_ms += r.stage_ms["detect"];
       duty.Report(t, r.n_technician > 0);
-      const workflow::Decision d = fsm.Observe(ToObservation(r, /*camera_healthy=*/true));
-      if (d.kind == workflow::Decision::Kind::kStartMotion && d.request) {
-        if (!confirmed) confirmed = d.request;
-        if (!a.quiet)
-          std::cout << "workflow: would move the table to bring (" << d.request->target_scanner_mm.transpose()
-                    << ") mm to the isocentre; no table connected, nothing moves\n";
-        fsm.Cancel(frame.timestamp, "no table connected");
+      if (fsm.request())
+        for (const pipeline::HandResult& h : r.hands)
+          if (h.track_id == fsm.request()->track_id && h.ok && h.technician) last_enable_t = frame.timestamp;
+      const workflow::Decision d = fsm.Observe(ToObservation(r, camera_healthy));
+      if (d.has_event("confirmed") && truth) {
+        truth_at_confirmation = TruthVec(src->TruthForLastFrame(), "surface_scanner_mm");
+        table_at_confirmation = frame.table;
       }
+      act(d, now);
     } else {
       r = pipe->Skip(frame);
     }
+    if (link) gate_tick(now);
+    last_tick = now;
     ++n;
     const pipeline::HandResult* best = r.best_hand >= 0 ? &r.hands[r.best_hand] : nullptr;
     if (best && best->ok) {
       ++ok_frames;
       ++ok_tracks[best->track_id];
-      if (truth && best->target_source == "depth") {
-        const std::optional<Json> t = src->TruthForLastFrame();
-        if (t && t->contains("surface_scanner_mm") && (*t)["surface_scanner_mm"].is_array()) {
-          const Json& v = (*t)["surface_scanner_mm"];
-          const Vec3d truth_mm(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
-          target_err.push_back((*best->target_scanner_mm_smoothed - truth_mm).norm());
-        }
+      if (truth && best->target_source == "depth" && !motion_started_at) {
+        if (auto tv = TruthVec(src->TruthForLastFrame(), "surface_scanner_mm"))
+          target_err.push_back((*best->target_scanner_mm_smoothed - *tv).norm());
       }
     }
-    if (!a.out.empty() && r.detector_ran && r.max_ok_score > key_score) {
+    if (!a.out.empty() && a.write_results && r.detector_ran && r.max_ok_score > key_score) {
       key_score = r.max_ok_score;
       keyframe = frame.color.clone();
       pipeline::DrawFrameResult(r, &keyframe, a.p.ok_threshold);
+    }
+    // Annotated snapshots of the moments that matter (with --out): confirmation, motion start,
+    // every stop, arrival — one per kind and second.
+    if (!a.out.empty() && a.write_results) {
+      std::string tag;
+      if (confirmed && !snap_confirmed) tag = "confirmed", snap_confirmed = true;
+      else if (motions > snap_motions) tag = "motion_start", snap_motions = motions;
+      else if (static_cast<int>(stops.size()) > snap_stops) tag = "stop", snap_stops = static_cast<int>(stops.size());
+      else if (arrivals > snap_arrivals) tag = "arrived", snap_arrivals = arrivals;
+      if (!tag.empty()) {
+        cv::Mat img = frame.color.clone();
+        pipeline::DrawFrameResult(r, &img, a.p.ok_threshold);
+        char name[64];
+        std::snprintf(name, sizeof(name), "/event_%07.3fs_%s.png", t, tag.c_str());
+        cv::imwrite(a.out + name, img);
+      }
     }
     if (jsonl) jsonl << r.ToJson().dump() << "\n";
     if (video.isOpened()) {
@@ -243,11 +549,20 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       pipeline::DrawFrameResult(r, &img, a.p.ok_threshold);
       video.write(img);
     }
-    const auto now = std::chrono::steady_clock::now();
-    if (!a.quiet && (a.print_hz <= 0 || std::chrono::duration<double>(now - last_print).count() >= 1.0 / a.print_hz)) {
+    const auto wall_now = std::chrono::steady_clock::now();
+    if (!a.quiet && (a.print_hz <= 0 || std::chrono::duration<double>(wall_now - last_print).count() >= 1.0 / a.print_hz)) {
       std::cout << OneLine(r, a.p.ok_threshold) << "\n";
-      last_print = now;
+      last_print = wall_now;
     }
+  }
+  // The source ended (or failed) while the table moves: the camera is gone, stop (SAFETY 15).
+  if (link && link->gate().state() == control::GateState::kMoving) {
+    const Timestamp now = clock->Now();
+    frame_wall = std::chrono::steady_clock::now();
+    act(fsm.Cancel(now, "camera unhealthy: the source ended during the motion"), now);
+    if (link->gate().state() == control::GateState::kMoving)
+      send_stop(now, control::GateStopCause::kCameraUnhealthy, "the source ended", now);
+    drain_gate();
   }
   stop = true;
   slot.Close();
@@ -273,10 +588,36 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   if (confirmed) {
     summary["confirmed_at_s"] = confirmed->confirmed_at.seconds();
     summary["confirmed_track"] = confirmed->track_id;
-    summary["confirmed_target_scanner_mm"] =
-        Json{confirmed->target_scanner_mm.x(), confirmed->target_scanner_mm.y(), confirmed->target_scanner_mm.z()};
+    summary["confirmed_target_scanner_mm"] = Vec3ToJson(confirmed->target_scanner_mm);
     summary["confirmed_spread_mm"] = confirmed->spread_mm;
+    summary["confirmed_dwell_s"] = confirmed->dwell_s;
+    if (truth_at_confirmation) {
+      summary["truth_target_scanner_mm"] = Vec3ToJson(*truth_at_confirmation);
+      summary["confirmed_target_error_mm"] = (confirmed->target_scanner_mm - *truth_at_confirmation).norm();
+    }
   }
+  summary["table"] = link ? link->description() : std::string("none");
+  summary["motions"] = motions;
+  summary["arrivals"] = arrivals;
+  summary["commands"] = commands;
+  summary["stops"] = stops;
+  summary["refusals"] = refusals;
+  summary["gate_events"] = gate_events;
+  if (arrival) {
+    summary["arrival"] = *arrival;
+    if (arrival->contains("error_mm")) {
+      summary["error_mm"] = (*arrival)["error_mm"];
+      summary["lateral_offset_mm"] = (*arrival)["lateral_offset_mm"];
+    }
+  }
+  if (link && link->gate().last_status()) {
+    const control::TableStatus& st = *link->gate().last_status();
+    summary["final_table"] = {{"position_mm", st.position_mm}, {"height_mm", st.height_mm},
+                              {"state", st.ToString()}};
+  }
+  summary["latency"] = {{"start_ms", start_latency_ms}, {"stop_ms", stop_latency_ms}};
+  summary["camera_unhealthy"] = camera_events;
+  if (faulty) summary["camera_fault"] = io::FaultSpecToString(faulty->spec());
   int64_t main_track = 0;
   int main_count = 0;
   for (const auto& [id, c] : ok_tracks)
@@ -294,8 +635,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     GPOS_RETURN_IF_ERROR(WriteJsonFile(a.out + "/summary.json", summary));
     if (!keyframe.empty() && !cv::imwrite(a.out + "/keyframe.png", keyframe))
       return UnavailableError("run: cannot write " + a.out + "/keyframe.png");
-    std::cerr << "wrote " << video_path << ", " << jsonl_path << ", " << a.out << "/keyframe.png, " << a.out
-              << "/summary.json\n";
+    if (a.print_summary)
+      std::cerr << "wrote " << (a.write_video ? video_path + ", " : "") << (a.write_results ? jsonl_path + ", " + a.out + "/keyframe.png, " : "")
+                << a.out << "/audit.jsonl, " << a.out << "/summary.json\n";
   }
   GPOS_RETURN_IF_ERROR(result);
   return summary;

@@ -69,13 +69,13 @@ Status TableServerOptions::Validate() const {
 }
 
 ModbusTableServer::ModbusTableServer(const TableServerOptions& options, TableModel model)
-    : options_(options), model_(std::move(model)) {}
+    : options_(options), clock_(options.clock ? options.clock : &steady_), model_(std::move(model)) {}
 
 StatusOr<std::unique_ptr<ModbusTableServer>> ModbusTableServer::Start(
     const TableServerOptions& options) {
   GPOS_RETURN_IF_ERROR(options.Validate());
   TableModelOptions mo = options.model;
-  mo.start = SteadyClock().Now();
+  mo.start = options.clock ? options.clock->Now() : SteadyClock().Now();
   GPOS_ASSIGN_OR_RETURN(TableModel model, TableModel::Create(mo));
   std::unique_ptr<ModbusTableServer> s(new ModbusTableServer(options, std::move(model)));
   s->io_ = std::make_unique<Io>();
@@ -158,7 +158,7 @@ void ModbusTableServer::MotionLoop() {
     std::this_thread::sleep_until(next);
     {
       std::lock_guard<std::mutex> lock(model_mu_);
-      model_.AdvanceTo(clock_.Now());
+      model_.AdvanceTo(clock_->Now());
     }
     const auto now = steady_clock::now();
     if (now - next > 10 * step) next = now;  // fell far behind (suspended): do not spin
@@ -188,7 +188,7 @@ void ModbusTableServer::IoLoop() {
     TableStatus st;
     {
       std::lock_guard<std::mutex> lock(model_mu_);
-      model_.AdvanceTo(clock_.Now());
+      model_.AdvanceTo(clock_->Now());
       st = model_.status();
     }
     const StatusRegisters regs = EncodeStatus(st);
@@ -200,7 +200,7 @@ void ModbusTableServer::IoLoop() {
     bool refused = false;
     {
       std::lock_guard<std::mutex> lock(model_mu_);
-      model_.AdvanceTo(clock_.Now());
+      model_.AdvanceTo(clock_->Now());
       if (covers(kRegStop)) model_.Stop();  // first: a stop wins over everything
       if (covers(kRegHeartbeat) &&
           model_.Heartbeat(io.map->tab_registers[kRegHeartbeat]) != RejectReason::kNone) {

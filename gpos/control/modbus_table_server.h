@@ -45,6 +45,11 @@ struct TableServerOptions {
   TableModelOptions model;            // model.start is ignored: the server's clock starts now
   int step_ms = 5;                    // real-time step of the model
   int max_clients = 4;                // simultaneous connections; more are closed at once
+  // The table's clock (the model's time and the wire's millisecond times); nullptr = steady_clock.
+  // A ManualClock shared with the digital twin runs table and twin on one virtual time (gpos demo):
+  // the motion thread still steps every step_ms of real time, to the clock's present. Must
+  // outlive the server.
+  const Clock* clock = nullptr;
   Status Validate() const;
 };
 
@@ -76,7 +81,7 @@ class ModbusTableServer {
   template <typename F>
   auto WithModel(F&& f) {
     std::lock_guard<std::mutex> lock(model_mu_);
-    model_.AdvanceTo(clock_.Now());
+    model_.AdvanceTo(clock_->Now());
     return f(model_);
   }
   TableServerStats stats() const;
@@ -88,7 +93,8 @@ class ModbusTableServer {
   void IoLoop();
 
   TableServerOptions options_;
-  SteadyClock clock_;
+  SteadyClock steady_;
+  const Clock* clock_;  // options_.clock or &steady_
   mutable std::mutex model_mu_;
   TableModel model_;
   std::unique_ptr<Io> io_;

@@ -234,6 +234,7 @@ Status MotionGate::Start(Timestamp now, const GateRequest& req) {
   Status hb = table_->Heartbeat();
   if (!hb.ok()) return Refuse(now, hb.WithContext("gate: link not healthy (heartbeat)"));
   StatusOr<TableStatus> read = table_->ReadStatus();
+  if (read.ok()) last_status_ = *read;
   if (!read.ok()) return Refuse(now, read.status().WithContext("gate: link not healthy (status)"));
   const TableStatus& s = *read;
   if (!StatusFinite(s)) {
@@ -447,6 +448,7 @@ TickResult MotionGate::Tick(Timestamp now) {
   }
   const Status hb = table_->Heartbeat();
   StatusOr<TableStatus> read = hb.ok() ? table_->ReadStatus() : StatusOr<TableStatus>(hb);
+  if (read.ok()) last_status_ = *read;
   if (state_ != GateState::kMoving) {
     if (!read.ok() && link_ok_) AddEvent(now, GateEventKind::kLinkError, read.status().ToString());
     link_ok_ = read.ok();
@@ -486,6 +488,7 @@ Status MotionGate::Reset(Timestamp now) {
     return s;
   }
   StatusOr<TableStatus> read = table_->ReadStatus();
+  if (read.ok()) last_status_ = *read;
   if (!read.ok()) {
     Status s = read.status().WithContext("gate: reset: cannot read the table");
     AddEvent(now, GateEventKind::kResetRefused, s.ToString());

@@ -16,7 +16,9 @@
 //   new position_mm = current position_mm - P.z    (the table moves longitudinally by -P.z)
 //   new height_mm   = current height_mm   - P.y    (the table moves vertically by -P.y)
 // e.g. P = (0, 40, -1500): the table moves 1500 mm into the bore and 40 mm down. x cannot be
-// corrected by the table: |P.x| > max_lateral_mm (30) is refused ("target off the table's axis").
+// corrected by the table: it stays as a lateral offset (a knee or a shoulder coil lies off the axis),
+// but a point further out than the table top's half width cannot be on the patient:
+// |P.x| > max_lateral_mm (250) is refused ("target off the table's axis").
 // "current" is the position the table reports when Start() reads its status.
 //
 // Inputs:
@@ -97,7 +99,7 @@
 namespace gpos::control {
 
 struct MotionGateOptions {
-  double max_lateral_mm = 30.0;           // |P.x| above this: refused
+  double max_lateral_mm = 250.0;          // |P.x| above this (off the table top): refused
   double travel_margin_mm = 5.0;          // target must lie this far inside the travel
   double max_speed_mm_s = 100.0;          // either axis
   double slow_zone_speed_mm_s = 50.0;     // longitudinal, near the bore face
@@ -213,6 +215,9 @@ class MotionGate {
   GateStopCause latched_cause() const { return latched_cause_; }
   bool stop_pending() const { return stop_pending_; }  // a stop not yet delivered
   const std::optional<ExpectedMotion>& expected() const { return expected_; }
+  // The table's report from the latest successful status read (Start, Tick, Reset); nullopt before
+  // the first one. For displays and the twin's rendering of the table, never for decisions.
+  const std::optional<TableStatus>& last_status() const { return last_status_; }
   const std::vector<GateEvent>& events() const { return events_; }
   std::vector<GateEvent> TakeEvents();
   const MotionGateOptions& options() const { return options_; }
@@ -242,6 +247,7 @@ class MotionGate {
   std::optional<ExpectedMotion> expected_;
   double best_progress_[2] = {0, 0};  // furthest progress (mm) along the expected direction
   std::vector<GateEvent> events_;
+  std::optional<TableStatus> last_status_;
 };
 
 }  // namespace gpos::control

@@ -4,6 +4,7 @@
 // 3.0 s" are immune to wall-clock steps. Components take a Clock& instead of reading time.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 
@@ -44,16 +45,17 @@ class SteadyClock final : public Clock {
   }
 };
 
-// A clock the test (or the simulator) advances by hand.
+// A clock the test (or the simulator) advances by hand. Safe to read from other threads while
+// one thread sets it (the simulated table's threads read the twin's virtual time).
 class ManualClock final : public Clock {
  public:
-  explicit ManualClock(Timestamp start = {}) : now_(start) {}
-  Timestamp Now() const override { return now_; }
-  void Set(Timestamp t) { now_ = t; }
-  void AdvanceSeconds(double s) { now_.us += static_cast<int64_t>(s * 1e6 + 0.5); }
+  explicit ManualClock(Timestamp start = {}) : now_us_(start.us) {}
+  Timestamp Now() const override { return Timestamp{now_us_.load(std::memory_order_acquire)}; }
+  void Set(Timestamp t) { now_us_.store(t.us, std::memory_order_release); }
+  void AdvanceSeconds(double s) { now_us_.fetch_add(static_cast<int64_t>(s * 1e6 + 0.5)); }
 
  private:
-  Timestamp now_;
+  std::atomic<int64_t> now_us_;
 };
 
 }  // namespace gpos

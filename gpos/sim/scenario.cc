@@ -76,7 +76,8 @@ StatusOr<ScenarioInfo> FindScenario(const std::string& name) {
   return NotFoundError("unknown scenario \"" + name + "\" (known: " + names + "; see 'gpos simulate scenario --list')");
 }
 
-StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_t seed, const DomainOptions& domain_in) {
+StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_t seed, const DomainOptions& domain_in,
+                                               const ScenarioOptions& options) {
   GPOS_ASSIGN_OR_RETURN(ScenarioInfo info, FindScenario(name));
   DomainOptions domain = domain_in;
   if (name == "dark_room") domain.lighting = "dark";
@@ -124,6 +125,7 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     double hold = 4.0;
     if (name == "ok_short") hold = 2.0;
     if (name == "partial_occlusion") hold = 5.5;
+    if (options.hold_s > 0) hold = options.hold_s;
     Gesture g = Gesture::kOk;
     if (name == "almost_ok") {
       g = Gesture::kAlmostOk;
@@ -166,7 +168,11 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
                  {t0 + 0.6, Gesture::kStop, W},
                  {t0 + 1.1, Gesture::kRelaxed, std::nullopt}});
     }
-  } else if (name == "patient_ok") {
+  } else if (options.hold_s > 0) {
+    return InvalidArgumentError("scenario " + name + ": has no technician OK hold to lengthen (hold=" +
+                                std::to_string(options.hold_s) + ")");
+  }
+  if (name == "patient_ok") {
     int side = s.patient.hands[0].gesture == Gesture::kOk ? 0 : 1;
     Isometry3d wrist = PatientOkWrist(s, side);
     add_track(-1, side, ReachAndHold(kRest, 4.0, Gesture::kOk, wrist));

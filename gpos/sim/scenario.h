@@ -43,9 +43,20 @@ struct HandTrack {
   double tremor_mm = 1.5;
 };
 
+// Variations of a scenario that do not change its sampled scene (same seed, same room, people and
+// hand poses).
+struct ScenarioOptions {
+  // The confirming technician's OK hold in seconds (0: the scenario's own, e.g. 4.0 s for ok_hold).
+  // Only for the scenarios with a technician OK or almost-OK hold (ok_hold, ok_short, dark_room, almost_ok,
+  // two_technicians, two_ok, partial_occlusion); hold-to-run (SAFETY 14) needs the hand to stay
+  // through the whole table motion.
+  double hold_s = 0;
+};
+
 class ScenarioPlayer {
  public:
-  static StatusOr<ScenarioPlayer> Create(const std::string& name, uint64_t seed, const DomainOptions& domain);
+  static StatusOr<ScenarioPlayer> Create(const std::string& name, uint64_t seed, const DomainOptions& domain,
+                                         const ScenarioOptions& options = {});
 
   const ScenarioInfo& info() const { return info_; }
   double fps() const { return fps_; }

@@ -1,29 +1,32 @@
 // gpos/sim/sim_source.cc
 #include "gpos/sim/sim_source.h"
 
+#include <cstdio>
 #include <cstdlib>
 
 namespace gpos::sim {
 
 StatusOr<std::unique_ptr<SimFrameSource>> SimFrameSource::Open(const std::string& rest, int threads) {
-  std::string name = rest;
+  GPOS_ASSIGN_OR_RETURN(io::SourceQuery q, io::ParseSourceQuery(rest, {"seed", "hold"}));
+  const std::string name = q.target;
   uint64_t seed = 0;
-  size_t q = rest.find('?');
-  if (q != std::string::npos) {
-    name = rest.substr(0, q);
-    std::string query = rest.substr(q + 1);
-    if (query.rfind("seed=", 0) != 0)
-      return InvalidArgumentError("sim:" + rest + ": expected sim:NAME or sim:NAME?seed=S");
+  if (auto it = q.options.find("seed"); it != q.options.end()) {
+    const std::string& v = it->second;
     char* end = nullptr;
-    seed = std::strtoull(query.c_str() + 5, &end, 10);
-    if (end == query.c_str() + 5 || *end != 0)
-      return InvalidArgumentError("sim:" + rest + ": seed must be a non-negative integer");
+    seed = std::strtoull(v.c_str(), &end, 10);
+    if (v.empty() || v[0] == '-' || end == v.c_str() || *end != 0)
+      return InvalidArgumentError("sim:" + rest + ": seed must be a non-negative integer, got '" + v + "'");
   }
-  GPOS_ASSIGN_OR_RETURN(ScenarioPlayer player, ScenarioPlayer::Create(name, seed, DomainOptions{}));
+  ScenarioOptions so;
+  GPOS_ASSIGN_OR_RETURN(so.hold_s, q.Number("hold", 0.0));
+  if (so.hold_s < 0 || so.hold_s > 600)
+    return InvalidArgumentError("sim:" + rest + ": hold must be in [0, 600] s (0: the scenario's own)");
+  GPOS_ASSIGN_OR_RETURN(ScenarioPlayer player, ScenarioPlayer::Create(name, seed, DomainOptions{}, so));
   auto src = std::unique_ptr<SimFrameSource>(new SimFrameSource());
   src->player_ = std::make_unique<ScenarioPlayer>(std::move(player));
   src->name_ = name;
   src->seed_ = seed;
+  src->hold_s_ = so.hold_s;
   src->threads_ = threads;
   src->table_ = src->player_->initial_table();
   return src;
@@ -40,7 +43,9 @@ StatusOr<std::optional<Frame>> SimFrameSource::Next() {
 }
 
 std::string SimFrameSource::description() const {
-  return "sim:" + name_ + "?seed=" + std::to_string(seed_) + " (" + std::to_string(player_->frame_count()) +
+  char hold[32] = "";
+  if (hold_s_ > 0) std::snprintf(hold, sizeof(hold), "&hold=%g", hold_s_);
+  return "sim:" + name_ + "?seed=" + std::to_string(seed_) + hold + " (" + std::to_string(player_->frame_count()) +
          " frames, digital twin)";
 }
 

@@ -1,4 +1,6 @@
-// gpos/sim/sim_source.h: the digital twin as a live frame source, "sim:SCENARIO[?seed=S]".
+// gpos/sim/sim_source.h: the digital twin as a live frame source, "sim:SCENARIO[?seed=S][&hold=H]"
+// (hold: the confirming technician's OK lasts H s instead of the scenario's own, e.g. to keep the
+// hold-to-run enable through a whole table motion; see ScenarioOptions).
 //
 // Each Next() renders the scenario's next frame (30 FPS timeline) with its ground truth. The
 // table position used for rendering can be changed between frames (SetTable), so a closed loop
@@ -16,7 +18,7 @@ namespace gpos::sim {
 
 class SimFrameSource : public io::FrameSource {
  public:
-  // rest: "NAME" or "NAME?seed=S".
+  // rest: "NAME", "NAME?seed=S", "NAME?seed=S&hold=H".
   static StatusOr<std::unique_ptr<SimFrameSource>> Open(const std::string& rest, int threads = 1);
   StatusOr<std::optional<Frame>> Next() override;
   const PinholeCamera& camera() const override { return player_->base_spec().room.camera; }
@@ -36,6 +38,7 @@ class SimFrameSource : public io::FrameSource {
   std::unique_ptr<ScenarioPlayer> player_;
   std::string name_;
   uint64_t seed_ = 0;
+  double hold_s_ = 0;
   int next_ = 0;
   int threads_ = 1;
   TableState table_;

@@ -103,6 +103,10 @@ Status ConfirmationOptions::Validate() const {
     os << "rearm_clear_s must be finite and >= 0, got " << rearm_clear_s;
   else if (!(finite(max_frame_age_s) && max_frame_age_s > 0))
     os << "max_frame_age_s must be finite and > 0, got " << max_frame_age_s;
+  else if (!(enable_ok_threshold > 0 && enable_ok_threshold <= ok_threshold))
+    os << "enable_ok_threshold must be in (0, ok_threshold = " << ok_threshold << "], got " << enable_ok_threshold;
+  else if (!(enable_max_gap_s > 0 && enable_max_gap_s <= 0.2))
+    os << "enable_max_gap_s must be in (0, 0.2] (SAFETY.md rule 14: stop <= 250 ms), got " << enable_max_gap_s;
   else
     return OkStatus();
   return InvalidArgumentError("ConfirmationOptions: " + os.str());
@@ -118,7 +122,9 @@ Json ConfirmationOptions::ToJson() const {
               {"warning_s", warning_s},
               {"rearm_clear_s", rearm_clear_s},
               {"max_frame_age_s", max_frame_age_s},
-              {"enable", EnableModeName(enable)}};
+              {"enable", EnableModeName(enable)},
+              {"enable_ok_threshold", enable_ok_threshold},
+              {"enable_max_gap_s", enable_max_gap_s}};
 }
 
 Json MotionRequest::ToJson() const {
@@ -336,6 +342,7 @@ void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
   warning_since_ = obs.t;
   start_sent_ = false;
   last_enable_frame_ = obs.frame;
+  last_enable_t_ = obs.t;
   Emit(d, obs.t, "warning", "",
        Json{{"warning_s", options_.warning_s}, {"enable", EnableModeName(options_.enable)}});
 }
@@ -430,12 +437,15 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
       if (options_.enable == EnableMode::kHold) {
         bool seen = false;
         for (const HandCandidate& h : obs.hands)
-          seen = seen || (h.track_id == request_->track_id && h.technician && IsOk(h));
+          seen = seen || (h.track_id == request_->track_id && h.technician &&
+                          h.ok_score >= options_.enable_ok_threshold);
         if (seen) {
           last_enable_frame_ = obs.frame;
-        } else if (obs.frame - last_enable_frame_ > options_.max_gap_frames) {
+          last_enable_t_ = obs.t;
+        } else if (obs.t.us - last_enable_t_.us > std::llround(options_.enable_max_gap_s * 1e6)) {
           StopRequest(d, obs.t, State::kCancelled, "enable lost",
-                      Json{{"frame", obs.frame}, {"last_enable_frame", last_enable_frame_}});
+                      Json{{"frame", obs.frame}, {"last_enable_frame", last_enable_frame_},
+                           {"gap_s", SecondsBetween(last_enable_t_, obs.t)}});
           break;
         }
       }

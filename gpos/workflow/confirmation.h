@@ -53,7 +53,7 @@
 // length is not shortened by the camera's latency); in hold mode (default)
 // the confirming track must keep showing OK (no depth or eligibility needed: the table moves under
 // the hand) and more than max_gap_frames frames without it stop ("enable lost"); trigger mode does
-// not look at the hands. In both modes an unhealthy frame stops ("camera unhealthy") and so does a
+// not look at the hands (hysteresis and gap: enable_ok_threshold, enable_max_gap_s). In both modes an unhealthy frame stops ("camera unhealthy") and so does a
 // Tick more than max_frame_age_s after the last healthy frame ("camera stale"): call Tick at the
 // heartbeat rate (>= 20 Hz) so a camera that goes silent stops the table. Every stop goes to
 // cancelled, latched.
@@ -143,6 +143,15 @@ struct ConfirmationOptions {
   double rearm_clear_s = 1.0;             // no technician OK this long re-arms; >= 0
   double max_frame_age_s = 0.1;           // Tick: older last healthy frame stops (rule 11); > 0
   EnableMode enable = EnableMode::kHold;  // rule 14
+  // Hold mode, after confirmation: the confirming track keeps the enable while its ok_score is at
+  // least enable_ok_threshold (hysteresis: lower than ok_threshold, since the scene under the hand
+  // moves with the table; a withdrawn or relaxed hand scores near 0); in (0, ok_threshold].
+  double enable_ok_threshold = 0.25;
+  // Hold mode: the enable is lost on the first frame more than this after the last enable frame
+  // (by capture time, so dropped frames count); (0, 0.2]. With a 30 FPS camera the stop decision
+  // comes <= 0.12 s + one frame after the last valid frame, inside rule 14's 250 ms with the
+  // processing and the link.
+  double enable_max_gap_s = 0.12;
   Status Validate() const;                // the message names the field and its value
   Json ToJson() const;                    // for the audit header
 };
@@ -248,6 +257,7 @@ class ConfirmationMachine {
   Timestamp warning_since_;
   bool start_sent_ = false;
   FrameId last_enable_frame_ = 0;
+  Timestamp last_enable_t_;
 
   // Re-arm: the later of the last motion end / reset and the last technician OK (or blind frame).
   Timestamp clear_since_;

@@ -508,7 +508,9 @@ TEST(ConfirmationTest, OperatorStopInIdleLatchesToo) {
   EXPECT_EQ(dr.m.state(), State::kCancelled);
 }
 
-TEST(ConfirmationTest, HoldModeEnableLostStopsAfterMoreThanMaxGapFrames) {
+TEST(ConfirmationTest, HoldModeEnableLostStopsAfterMoreThanEnableMaxGap) {
+  // 30 FPS: frames 33.3, 66.7, 100.0 ms after the last enable frame keep the enable (<= 120 ms),
+  // the frame at 133.3 ms stops.
   for (bool moving : {false, true}) {
     SCOPED_TRACE(moving ? "moving" : "warning");
     Driver dr;
@@ -518,22 +520,68 @@ TEST(ConfirmationTest, HoldModeEnableLostStopsAfterMoreThanMaxGapFrames) {
       dr.m.MotionStarted(dr.now());
     }
     const State s = dr.m.state();
-    EXPECT_EQ(dr.Frame({}).kind, Kind::kNone);
-    EXPECT_EQ(dr.Frame({}).kind, Kind::kNone);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(dr.Frame({}).kind, Kind::kNone) << k;
     EXPECT_EQ(dr.m.state(), s);
     Decision d = dr.Frame({});
     EXPECT_EQ(d.kind, Kind::kStop);
     EXPECT_EQ(d.reason, "enable lost");
     EXPECT_EQ(dr.m.state(), State::kCancelled);
   }
+  // Exact boundary by capture time: 120.000 ms keeps it, 120.001 ms loses it.
+  for (int64_t gap_us : {120000, 120001}) {
+    Driver dr;
+    dr.HoldUntilConfirmed();
+    dr.HoldUntilStart();
+    dr.m.MotionStarted(dr.now());
+    const int64_t last = dr.t_us;
+    const Decision d = dr.FrameAt(last + gap_us, {});
+    EXPECT_EQ(d.kind, gap_us == 120000 ? Kind::kNone : Kind::kStop) << gap_us;
+  }
   // Another hand's OK is not the enable.
   Driver dr;
   dr.HoldUntilConfirmed();
   dr.HoldUntilStart();
   dr.m.MotionStarted(dr.now());
-  dr.Frame({Tech(kTrack + 1)});
-  dr.Frame({Tech(kTrack + 1)});
+  for (int k = 0; k < 3; ++k) dr.Frame({Tech(kTrack + 1)});
   EXPECT_EQ(dr.Frame({Tech(kTrack + 1)}).reason, "enable lost");
+}
+
+TEST(ConfirmationTest, HoldModeEnableHasHysteresis) {
+  // After confirmation the confirming track keeps the enable down to enable_ok_threshold (0.25)
+  // — a score that would never start a dwell — and loses it below.
+  Driver dr;
+  dr.HoldUntilConfirmed();
+  dr.HoldUntilStart();
+  dr.m.MotionStarted(dr.now());
+  HandCandidate weak = Tech();
+  weak.ok = false;
+  weak.ok_score = 0.25;
+  for (int k = 0; k < 30; ++k) EXPECT_EQ(dr.Frame({weak}).kind, Kind::kNone) << k;
+  EXPECT_EQ(dr.m.state(), State::kMoving);
+  weak.ok_score = 0.24;
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(dr.Frame({weak}).kind, Kind::kNone) << k;
+  EXPECT_EQ(dr.Frame({weak}).reason, "enable lost");
+  // The patient's hand with the confirming track id (association flipped) does not hold it.
+  Driver d2;
+  d2.HoldUntilConfirmed();
+  HandCandidate patient = Tech();
+  patient.technician = false;
+  for (int k = 0; k < 3; ++k) d2.Frame({patient});
+  EXPECT_EQ(d2.Frame({patient}).reason, "enable lost");
+}
+
+TEST(ConfirmationTest, EnableOptionsAreValidated) {
+  ConfirmationOptions o;
+  o.enable_ok_threshold = 0.6;  // above ok_threshold 0.5
+  EXPECT_FALSE(o.Validate().ok());
+  o.enable_ok_threshold = 0.0;
+  EXPECT_FALSE(o.Validate().ok());
+  o.enable_ok_threshold = 0.5;
+  EXPECT_TRUE(o.Validate().ok());
+  o.enable_max_gap_s = 0.21;
+  EXPECT_NE(o.Validate().message().find("enable_max_gap_s"), std::string::npos);
+  o.enable_max_gap_s = 0.2;
+  EXPECT_TRUE(o.Validate().ok());
 }
 
 TEST(ConfirmationTest, HoldModeNeedsNoDepthDuringMotion) {
@@ -702,7 +750,7 @@ struct Row {
 
 Decision Apply(Driver& dr, const std::string& event) {
   if (event == "ok") return dr.Frame({Tech()});
-  if (event == "gap3") return dr.Frame({}, 3);  // 3 frame ids without the OK
+  if (event == "gap4") return dr.Frame({}, 4);  // 4 frame ids (133 ms) without the OK: over both gaps
   if (event == "unhealthy") return dr.Frame({Tech()}, 1, false);
   if (event == "stale") return dr.m.Tick(Timestamp{dr.t_us + 100'001});
   if (event == "started") return dr.m.MotionStarted(dr.now());
@@ -727,7 +775,7 @@ TEST(ConfirmationTest, StateEventTable) {
   const std::vector<Row> table = {
       // from idle (armed)
       {From::kIdle, "ok", S::kPending, N},
-      {From::kIdle, "gap3", S::kIdle, N},
+      {From::kIdle, "gap4", S::kIdle, N},
       {From::kIdle, "unhealthy", S::kIdle, N},
       {From::kIdle, "stale", S::kIdle, N},
       {From::kIdle, "started", S::kFault, X},
@@ -738,7 +786,7 @@ TEST(ConfirmationTest, StateEventTable) {
       {From::kIdle, "reset", S::kIdle, N},
       // from pending
       {From::kPending, "ok", S::kPending, N},
-      {From::kPending, "gap3", S::kIdle, N},
+      {From::kPending, "gap4", S::kIdle, N},
       {From::kPending, "unhealthy", S::kIdle, N},
       {From::kPending, "stale", S::kIdle, N},
       {From::kPending, "started", S::kFault, X},
@@ -749,7 +797,7 @@ TEST(ConfirmationTest, StateEventTable) {
       {From::kPending, "reset", S::kIdle, N},
       // from warning, before start_motion
       {From::kWarning, "ok", S::kWarning, N},
-      {From::kWarning, "gap3", S::kCancelled, X},
+      {From::kWarning, "gap4", S::kCancelled, X},
       {From::kWarning, "unhealthy", S::kCancelled, X},
       {From::kWarning, "stale", S::kCancelled, X},
       {From::kWarning, "started", S::kFault, X},
@@ -760,7 +808,7 @@ TEST(ConfirmationTest, StateEventTable) {
       {From::kWarning, "reset", S::kIdle, X},
       // from warning, start_motion sent
       {From::kWarningStarted, "ok", S::kWarning, N},
-      {From::kWarningStarted, "gap3", S::kCancelled, X},
+      {From::kWarningStarted, "gap4", S::kCancelled, X},
       {From::kWarningStarted, "unhealthy", S::kCancelled, X},
       {From::kWarningStarted, "stale", S::kCancelled, X},
       {From::kWarningStarted, "started", S::kMoving, N},
@@ -771,7 +819,7 @@ TEST(ConfirmationTest, StateEventTable) {
       {From::kWarningStarted, "reset", S::kIdle, X},
       // from moving
       {From::kMoving, "ok", S::kMoving, N},
-      {From::kMoving, "gap3", S::kCancelled, X},
+      {From::kMoving, "gap4", S::kCancelled, X},
       {From::kMoving, "unhealthy", S::kCancelled, X},
       {From::kMoving, "stale", S::kCancelled, X},
       {From::kMoving, "started", S::kFault, X},
@@ -782,7 +830,7 @@ TEST(ConfirmationTest, StateEventTable) {
       {From::kMoving, "reset", S::kIdle, X},
       // from done (the hand still up)
       {From::kDone, "ok", S::kDone, N},
-      {From::kDone, "gap3", S::kDone, N},
+      {From::kDone, "gap4", S::kDone, N},
       {From::kDone, "unhealthy", S::kDone, N},
       {From::kDone, "stale", S::kDone, N},
       {From::kDone, "started", S::kFault, X},
@@ -793,7 +841,7 @@ TEST(ConfirmationTest, StateEventTable) {
       {From::kDone, "reset", S::kIdle, N},
       // from cancelled (latched)
       {From::kCancelled, "ok", S::kCancelled, N},
-      {From::kCancelled, "gap3", S::kCancelled, N},
+      {From::kCancelled, "gap4", S::kCancelled, N},
       {From::kCancelled, "unhealthy", S::kCancelled, N},
       {From::kCancelled, "stale", S::kCancelled, N},
       {From::kCancelled, "started", S::kFault, X},
@@ -804,7 +852,7 @@ TEST(ConfirmationTest, StateEventTable) {
       {From::kCancelled, "reset", S::kIdle, N},
       // from fault (latched)
       {From::kFault, "ok", S::kFault, N},
-      {From::kFault, "gap3", S::kFault, N},
+      {From::kFault, "gap4", S::kFault, N},
       {From::kFault, "unhealthy", S::kFault, N},
       {From::kFault, "stale", S::kFault, N},
       {From::kFault, "started", S::kFault, X},
@@ -932,7 +980,7 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
   if (!mean.isApprox(r.target_scanner_mm, 1e-9) && (mean - r.target_scanner_mm).norm() > 1e-9)
     return "request target is not the dwell mean";
   // The warning: from i_c to the start, no action, no stale tick, frames good, enable held.
-  FrameId last_enable = r.frame;
+  int64_t last_enable_t = r.confirmed_at.us;
   for (size_t i = static_cast<size_t>(i_c) + 1; i <= k_start; ++i) {
     const LogEntry& e = log[i];
     if (e.type == LogEntry::kTick) {
@@ -945,10 +993,10 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     if (o.enable == EnableMode::kHold) {
       bool seen = false;
       for (const HandCandidate& h : e.obs.hands)
-        seen = seen || (h.track_id == r.track_id && h.technician && is_ok(h));
+        seen = seen || (h.track_id == r.track_id && h.technician && h.ok_score >= o.enable_ok_threshold);
       if (seen)
-        last_enable = e.obs.frame;
-      else if (e.obs.frame - last_enable > o.max_gap_frames)
+        last_enable_t = e.obs.t.us;
+      else if (e.obs.t.us - last_enable_t > std::llround(o.enable_max_gap_s * 1e6))
         return "enable lost during the warning";
     }
   }

@@ -1,0 +1,239 @@
+// apps/gpos/cmd_bench_scenarios.cc: `gpos bench scenarios` — many seeded digital-twin scenarios
+// through the same path as `gpos demo` (pipeline, confirmation, motion gate, the simulated table
+// over Modbus TCP, one virtual clock; run_loop.h), counting motions and measuring the target error
+// at the isocentre and the stop latency.
+//
+// Runs: positive scenarios (catalog entries expecting one motion: ok_hold, two_technicians,
+// partial_occlusion, dark_room) in turn, seeds S, S+1, ...; negative ones (expecting none: ok_short,
+// patient_ok, coil_adjust, two_ok, almost_ok, idle) in turn, seeds S+100000, ...; and stop probes
+// (positive scenarios whose motion is interrupted: the operator's stop, or the technician's hand
+// withdrawn mid-motion in hold mode), seeds S+200000, .... In hold mode every OK hold is
+// lengthened to cover the motion (as the demo does), the probes' holds end mid-motion.
+//
+// Output (--json): {"positive_runs", "positive_moved_once", "error_median_mm", "error_p95_mm",
+// "negative_runs", "negative_motions", "patient_runs", "patient_motions", "stop_latency_p99_ms",
+// "start_latency_p99_ms", "overtravel_max_mm", "per_scenario": {...}, "runs": [...]}. error: the
+// truth surface point under the ring at confirmation, moved with the table, against the
+// isocentre in y and z (run_loop.h). Latencies: virtual time from the cause (the warning's end,
+// the operator's press, the last enable frame) to the frame that acts, plus the wall time of that
+// frame's processing and the Modbus round trips.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+
+#include "apps/gpos/commands.h"
+#include "apps/gpos/run_loop.h"
+#include "gpos/core/progress.h"
+#include "gpos/eval/stats.h"
+#include "gpos/sim/scenario.h"
+
+namespace gpos::cli {
+
+namespace {
+
+struct ScenarioBenchArgs {
+  int positive = 4, negative = 6, probes = 2;
+  uint64_t seed = 1;
+  std::string json, out = "runs/bench_scenarios", models = "models", enable = "hold";
+  int threads = 2;
+};
+
+double MotionHold(const sim::ScenarioPlayer& p, const control::TableModelOptions& m,
+                  const workflow::ConfirmationOptions& c, double fraction) {
+  if (!p.target_scanner_mm()) return 0;
+  const Vec3d t = *p.target_scanner_mm();
+  const double from = p.initial_table().position_mm, to = from - t.z();
+  const double face = p.base_spec().room.gantry_face_z_m * 1e3;
+  const double lo = std::min(from, to), hi = std::max(from, to);
+  const double slow = std::max(0.0, std::min(hi, face + m.slow_zone_mm) - std::max(lo, face - m.slow_zone_mm));
+  const double longitudinal_s = slow / m.slow_zone_speed_mm_s + (hi - lo - slow) / m.speed_limit_mm_s;
+  const double vertical_s = std::fabs(t.y()) / m.height_speed_limit_mm_s;
+  // From the start of the hold: the dwell, the warning, ~0.5 s of confirmation latency, then the
+  // motion (fraction of it; 1 + 3 s margin for a full motion).
+  const double motion = std::max(longitudinal_s, vertical_s);
+  return c.hold_s + c.warning_s + 0.5 + (fraction >= 1 ? motion + 3.0 : fraction * motion);
+}
+
+Json Percentiles(std::vector<double> v) {
+  if (v.empty()) return Json{{"count", 0}};
+  auto s = eval::Summarize(v);
+  if (!s.ok()) return Json{{"count", 0}};
+  return Json{{"count", s->count}, {"median", s->p50}, {"p95", s->p95}, {"p99", s->p99}, {"max", s->max}};
+}
+
+Status RunBenchScenarios(const ScenarioBenchArgs& a) {
+  auto e = workflow::ParseEnableMode(a.enable);
+  if (!e.ok()) return e.status();
+  if (a.positive < 0 || a.negative < 0 || a.probes < 0)
+    return InvalidArgumentError("bench scenarios: --positive, --negative and --stop-probes must be >= 0");
+  std::vector<std::string> pos, neg;
+  for (const sim::ScenarioInfo& s : sim::ScenarioCatalog()) (s.expected_motions == 1 ? pos : neg).push_back(s.name);
+  struct Plan {
+    std::string kind, scenario;
+    uint64_t seed;
+    std::string probe;  // "", "operator_stop", "enable_lost"
+  };
+  std::vector<Plan> plan;
+  for (int i = 0; i < a.positive; ++i) plan.push_back({"positive", pos[i % pos.size()], a.seed + i, ""});
+  for (int i = 0; i < a.negative; ++i) plan.push_back({"negative", neg[i % neg.size()], a.seed + 100000 + i, ""});
+  for (int i = 0; i < a.probes; ++i)
+    plan.push_back({"probe", "ok_hold", a.seed + 200000 + i,
+                    (i % 2 == 0 || *e == workflow::EnableMode::kTrigger) ? "operator_stop" : "enable_lost"});
+
+  std::filesystem::create_directories(a.out);
+  ProgressBar bar("scenarios", static_cast<int64_t>(plan.size()), "runs");
+  Json runs = Json::array();
+  std::vector<double> errors, stop_latency, start_latency, overtravel;
+  int positive_runs = 0, positive_once = 0, negative_runs = 0, negative_motions = 0, patient_runs = 0,
+      patient_motions = 0, probe_runs = 0, probe_stopped = 0;
+  Json per = Json::object();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const Plan& p = plan[i];
+    GPOS_ASSIGN_OR_RETURN(sim::ScenarioPlayer player, sim::ScenarioPlayer::Create(p.scenario, p.seed, sim::DomainOptions{}));
+    RunArgs ra;
+    ra.confirmation.enable = *e;
+    std::string spec = "sim:" + p.scenario + "?seed=" + std::to_string(p.seed);
+    // A random point of the motion for the probes: 20-80 %.
+    const double frac = p.probe.empty() ? 1.0 : 0.2 + 0.6 * ((p.seed * 2654435761u) % 1000) / 1000.0;
+    if (player.ok_hold_s() && (*e == workflow::EnableMode::kHold || !p.probe.empty())) {
+      double hold = MotionHold(player, ra.sim_model, ra.confirmation, p.probe == "enable_lost" ? frac : 1.0);
+      char buf[64];
+      std::snprintf(buf, sizeof(buf), "&hold=%.1f", hold);
+      spec += buf;
+    }
+    if (p.probe == "operator_stop") {
+      const double start = player.ok_hold_s()->first;
+      ra.operator_stop_at_s = start + MotionHold(player, ra.sim_model, ra.confirmation, frac);
+    }
+    ra.source = spec;
+    ra.out = a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(p.seed);
+    ra.quiet = true;
+    ra.print_summary = false;
+    ra.write_video = false;
+    ra.write_results = false;
+    ra.p.models_dir = a.models;
+    ra.p.threads = a.threads;
+    ra.table = "sim";
+    ra.software = "gpos bench scenarios";
+    GPOS_ASSIGN_OR_RETURN(Json j, RunPipelineOnSource(ra));
+    const int motions = j["motions"].get<int>();
+    Json run = {{"kind", p.kind}, {"scenario", p.scenario}, {"seed", p.seed}, {"source", spec},
+                {"motions", motions}, {"arrivals", j["arrivals"]}, {"stops", j["stops"]},
+                {"refusals", j["refusals"]}, {"frames", j["frames"]}};
+    if (j.contains("confirmed_at_s")) run["confirmed_at_s"] = j["confirmed_at_s"];
+    if (j.contains("confirmed_target_error_mm")) run["target_error_mm"] = j["confirmed_target_error_mm"];
+    if (j.contains("error_mm")) run["error_mm"] = j["error_mm"];
+    if (!p.probe.empty()) run["probe"] = p.probe;
+    for (double ms : j["latency"]["start_ms"]) start_latency.push_back(ms);
+    Json& ps = per[p.scenario];
+    if (ps.is_null()) ps = {{"runs", 0}, {"motions", 0}, {"arrived", 0}};
+    ps["runs"] = ps["runs"].get<int>() + 1;
+    ps["motions"] = ps["motions"].get<int>() + motions;
+    ps["arrived"] = ps["arrived"].get<int>() + j["arrivals"].get<int>();
+    if (p.kind == "positive") {
+      ++positive_runs;
+      if (motions == 1 && j["arrivals"].get<int>() == 1) ++positive_once;
+      if (j.contains("error_mm")) errors.push_back(j["error_mm"].get<double>());
+    } else if (p.kind == "negative") {
+      ++negative_runs;
+      negative_motions += motions;
+      if (player.info().patient_originated) {
+        ++patient_runs;
+        patient_motions += motions;
+      }
+    } else {
+      ++probe_runs;
+      bool stopped = false;
+      for (const Json& s : j["stops"]) {
+        if (!s["while_moving"].get<bool>()) continue;
+        stopped = true;
+        if (s.contains("latency_ms")) stop_latency.push_back(s["latency_ms"].get<double>());
+        if (s.contains("table_at_stop") && j.contains("final_table")) {
+          const double ot = std::hypot(j["final_table"]["position_mm"].get<double>() - s["table_at_stop"]["position_mm"].get<double>(),
+                                       j["final_table"]["height_mm"].get<double>() - s["table_at_stop"]["height_mm"].get<double>());
+          overtravel.push_back(ot);
+          run["overtravel_mm"] = ot;
+        }
+        break;
+      }
+      if (stopped) ++probe_stopped;
+    }
+    runs.push_back(run);
+    bar.SetSuffix("moved once " + std::to_string(positive_once) + "/" + std::to_string(positive_runs) +
+                  ", negative motions " + std::to_string(negative_motions) + "/" + std::to_string(negative_runs));
+    bar.Tick();
+  }
+  bar.Done();
+  auto pick = [](const std::vector<double>& v, const char* what) -> Json {
+    if (v.empty()) return nullptr;
+    auto s = eval::Summarize(v);
+    if (!s.ok()) return nullptr;
+    if (std::string(what) == "p50") return s->p50;
+    if (std::string(what) == "p95") return s->p95;
+    if (std::string(what) == "p99") return s->p99;
+    return s->max;
+  };
+  Json out = {{"positive_runs", positive_runs},
+              {"positive_moved_once", positive_once},
+              {"error_median_mm", pick(errors, "p50")},
+              {"error_p95_mm", pick(errors, "p95")},
+              {"negative_runs", negative_runs},
+              {"negative_motions", negative_motions},
+              {"patient_runs", patient_runs},
+              {"patient_motions", patient_motions},
+              {"stop_probe_runs", probe_runs},
+              {"stop_probes_stopped", probe_stopped},
+              {"stop_latency_p99_ms", pick(stop_latency, "p99")},
+              {"stop_latency_ms", Percentiles(stop_latency)},
+              {"start_latency_p99_ms", pick(start_latency, "p99")},
+              {"start_latency_ms", Percentiles(start_latency)},
+              {"overtravel_max_mm", pick(overtravel, "max")},
+              {"error_mm", Percentiles(errors)},
+              {"enable", a.enable},
+              {"seed", a.seed},
+              {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
+              {"per_scenario", per},
+              {"runs", runs}};
+  std::cout << "positive: " << positive_once << "/" << positive_runs << " moved exactly once; error at the isocentre "
+            << out["error_mm"].dump() << " mm\n"
+            << "negative: " << negative_motions << " motions in " << negative_runs << " runs (patient OK: "
+            << patient_motions << " in " << patient_runs << ")\n"
+            << "stop probes: " << probe_stopped << "/" << probe_runs << " stopped; stop latency " << out["stop_latency_ms"].dump()
+            << " ms; overtravel max " << out["overtravel_max_mm"].dump() << " mm\n"
+            << "start latency (warning end -> command accepted) " << out["start_latency_ms"].dump() << " ms\n";
+  if (!a.json.empty()) {
+    GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, out));
+    std::cout << "wrote " << a.json << "\n";
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+void AddBenchScenariosCommand(CLI::App* bench) {
+  auto* cmd = bench->add_subcommand("scenarios",
+                                    "Seeded twin scenarios through the whole system (pipeline, workflow, gate, simulated table "
+                                    "over Modbus): motions, target error at the isocentre, stop latency");
+  static ScenarioBenchArgs a;
+  cmd->add_option("--positive", a.positive, "runs of scenarios that must move once")->capture_default_str();
+  cmd->add_option("--negative", a.negative, "runs of scenarios that must not move")->capture_default_str();
+  cmd->add_option("--stop-probes", a.probes, "positive runs interrupted mid-motion (operator stop / enable lost)")
+      ->capture_default_str();
+  cmd->add_option("--seed", a.seed, "first seed")->capture_default_str();
+  cmd->add_option("--enable", a.enable, "motion enable: hold | trigger")->capture_default_str();
+  cmd->add_option("--json", a.json, "write the results here");
+  cmd->add_option("--out", a.out, "per-run audit logs and summaries")->capture_default_str();
+  cmd->add_option("--models", a.models, "folder with manifest.json and the models")->capture_default_str();
+  cmd->add_option("--threads", a.threads, "backend threads per network")->capture_default_str();
+  cmd->footer(
+      "A positive run renders ~25-40 s of scenario (the hold-to-run motion): ~2-3 min each on 2 cores.\n"
+      "Example:\n  gpos bench scenarios --positive 4 --negative 6 --seed 1 --json runs/bench_scenarios.json");
+  cmd->callback([] {
+    Status s = RunBenchScenarios(a);
+    if (!s.ok()) Fail(s);
+  });
+}
+
+}  // namespace gpos::cli
