@@ -11,3 +11,7 @@ gpos_add_test(pipeline_integration_test SRCS integration/pipeline_integration_te
   DEPS gpos_pipeline gpos_sim gpos_data gpos_io LABELS integration TIMEOUT 900)
 gpos_add_test(camera_faults_integration_test SRCS integration/camera_faults_integration_test.cc
   DEPS gpos_io gpos_workflow LABELS integration)
+# The whole system in the loop (gpos run --table sim on twin scenarios): stops, faults, no motion.
+gpos_add_test(closed_loop_integration_test SRCS integration/closed_loop_integration_test.cc
+  DEPS gpos_core LABELS integration TIMEOUT 900)
+add_dependencies(closed_loop_integration_test gpos)

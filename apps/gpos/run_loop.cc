@@ -132,6 +132,13 @@ Json Vec3ToJson(const Vec3d& v) { return Json{v.x(), v.y(), v.z()}; }
 }  // namespace
 
 StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
+  if (!a.table.empty()) {  // a bad --table fails before anything slow starts
+    MotionLinkOptions check;
+    check.table = a.table;
+    if (!a.mac_key.empty()) check.mac_key = a.mac_key;
+    GPOS_RETURN_IF_ERROR(check.Validate());
+    if (a.table != "sim") GPOS_RETURN_IF_ERROR(ParseModbusUrl(a.table).status());
+  }
   GPOS_ASSIGN_OR_RETURN(std::unique_ptr<io::FrameSource> src, io::OpenFrameSource(a.source));
   io::FaultyFrameSource* faulty = nullptr;  // with --camera-fault: the wrapper (arrival times)
   if (!a.camera_fault.empty()) {
@@ -313,6 +320,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     if (was_moving) stop_latency_ms.push_back(ms);
     last_stop_at = now;
   };
+  std::string camera_why;  // the camera monitor's latest reason ("" when healthy)
   // Acts on a workflow decision.
   std::function<void(const workflow::Decision&, Timestamp)> act = [&](const workflow::Decision& d, Timestamp now) {
     if (d.kind == workflow::Decision::Kind::kStartMotion && d.request) {
@@ -358,7 +366,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       if (cause == control::GateStopCause::kEnableLost && last_enable_t) since = *last_enable_t;
       if (cause == control::GateStopCause::kOperatorStop && a.operator_stop_at_s >= 0)
         since = Timestamp::FromSeconds(a.operator_stop_at_s);
-      send_stop(now, cause, d.reason, since);
+      std::string why = d.reason;
+      if (cause == control::GateStopCause::kCameraUnhealthy && !camera_why.empty()) why += ": " + camera_why;
+      send_stop(now, cause, why, since);
     }
   };
 
@@ -409,6 +419,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   std::function<void(Timestamp)> heartbeat = [&](Timestamp k) {
     last_tick = k;
     const workflow::CameraVerdict v = camera_health.Check(k);
+    camera_why = v.reason;
     frame_wall = std::chrono::steady_clock::now();
     if (link) {
       control::GateInputs in = inputs;
@@ -444,6 +455,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     const workflow::CameraVerdict verdict = camera_health.OnFrame(
         {frame.id, frame.timestamp, faulty ? faulty->last_depth_capture() : std::nullopt, now, io::FrameFingerprint(frame)});
     const bool camera_healthy = verdict.healthy;
+    camera_why = verdict.reason;
     if (!camera_healthy && verdict.reason != last_camera_reason) {
       camera_events.push_back(Json{{"t_s", now.seconds()}, {"frame", frame.id}, {"reason", verdict.reason}});
       if (audit) audit->Append("camera", now, Json{{"healthy", false}, {"reason", verdict.reason}}).IgnoreError();

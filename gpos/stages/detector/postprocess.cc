@@ -61,6 +61,10 @@ std::vector<Detection> NmsPerCategory(const std::vector<Detection>& dets, double
   return out;
 }
 
+namespace {
+constexpr double kAttachMargin = 0.25;  // of the body box's larger side
+}  // namespace
+
 void AttachHandsAndMarkPatient(std::vector<Detection>* dets, double patient_threshold) {
   std::vector<int> body_idx;
   std::vector<Box2d> bodies;
@@ -78,9 +82,18 @@ void AttachHandsAndMarkPatient(std::vector<Detection>* dets, double patient_thre
     (*dets)[b].is_patient = bed >= 0 && IsPatientBody((*dets)[b].box, (*dets)[bed].box, patient_threshold);
   for (Detection& d : *dets) {
     if (d.category != 1) continue;
-    const int k = AssociateHand(d.box, d.assoc_px, bodies);
+    int k = AssociateHand(d.box, d.assoc_px, bodies);
+    const Vec2d target = d.box.center() + d.assoc_px;
+    // The vector must land on (or near) the body it picks: a hand whose own body was not detected
+    // (a technician outside the frame or missed by the detector) is not given to whichever body
+    // is nearest — the patient, usually.
+    if (k >= 0 && !bodies[k].Contains(target, kAttachMargin * std::max(bodies[k].width(), bodies[k].height())))
+      k = -1;
     d.body_index = k < 0 ? -1 : body_idx[k];
-    d.is_patient = d.body_index >= 0 && (*dets)[d.body_index].is_patient;
+    if (d.body_index >= 0)
+      d.is_patient = (*dets)[d.body_index].is_patient;
+    else  // owner not detected: the patient's when its body would lie on the bed (conservative)
+      d.is_patient = bed >= 0 && (*dets)[bed].box.Contains(target);
   }
 }
 

@@ -33,9 +33,12 @@ std::vector<int> Nms(const std::vector<Box2d>& boxes, const std::vector<float>& 
 std::vector<Detection> NmsPerCategory(const std::vector<Detection>& dets, double iou_threshold);
 
 // For every hand: body_index = the body whose centre is nearest to hand centre + vector
-// (core AssociateHand), -1 without bodies. The bed is the best-scoring bed detection; a body is the
-// patient when IsPatientBody(body, bed) (area(body ∩ bed) / area(body) > 0.65), and a hand is the
-// patient's when its body is. Without a detected bed nobody is the patient.
+// (core AssociateHand), provided that point lies inside that body's box grown by 25 % of its
+// larger side; else -1 (no bodies, or the hand's own body was not detected). The bed is the
+// best-scoring bed detection; a body is the patient when IsPatientBody(body, bed)
+// (area(body ∩ bed) / area(body) > 0.65), and a hand is the patient's when its body is, or — with
+// no body attached — when hand centre + vector lies inside the bed box (its body would be on the
+// bed: conservative). Without a detected bed nobody is the patient.
 void AttachHandsAndMarkPatient(std::vector<Detection>* dets,
                                double patient_threshold = 0.65);
 

@@ -107,6 +107,40 @@ TEST(AttachTest, ThresholdIsStrict) {
   EXPECT_TRUE(d[1].is_patient);
 }
 
+TEST(AttachTest, HandWhoseBodyWasMissedIsNotGivenToThePatient) {
+  // The technician's body was not detected: the hand's vector points beside the bed, far from the
+  // patient's body. It stays unattached and is not the patient's.
+  std::vector<Detection> d;
+  d.push_back({3, 0.9f, Box2d{250, 200, 650, 340}});  // bed
+  d.push_back({2, 0.9f, Box2d{270, 195, 630, 340}});  // the patient, on it
+  Detection tech{1, 0.8f, Box2d{120, 235, 155, 300}};  // over the patient's legs, at the left
+  tech.assoc_px = Vec2d(20, 90);                        // -> (157, 357): the technician's body
+  d.push_back(tech);
+  AttachHandsAndMarkPatient(&d);
+  EXPECT_EQ(d[2].body_index, -1);
+  EXPECT_FALSE(d[2].is_patient);
+  // Within the margin of the patient's box (25 % of 360 px = 90 px): attached, the patient's.
+  d[2].assoc_px = Vec2d(100, 0);  // -> (237, 267), 33 px left of the patient's box
+  AttachHandsAndMarkPatient(&d);
+  EXPECT_EQ(d[2].body_index, 1);
+  EXPECT_TRUE(d[2].is_patient);
+}
+
+TEST(AttachTest, UnattachedHandPointingIntoTheBedIsThePatients) {
+  // No body detected at all, but the hand's body would lie on the bed: the patient's.
+  std::vector<Detection> d;
+  d.push_back({3, 0.9f, Box2d{250, 200, 650, 340}});
+  Detection h{1, 0.8f, Box2d{400, 150, 430, 180}};
+  h.assoc_px = Vec2d(10, 100);  // -> (425, 265), inside the bed
+  d.push_back(h);
+  AttachHandsAndMarkPatient(&d);
+  EXPECT_EQ(d[1].body_index, -1);
+  EXPECT_TRUE(d[1].is_patient);
+  d[1].assoc_px = Vec2d(10, 200);  // -> (425, 365), below the bed
+  AttachHandsAndMarkPatient(&d);
+  EXPECT_FALSE(d[1].is_patient);
+}
+
 TEST(AttachTest, HandWithoutBodiesIsUnattached) {
   std::vector<Detection> d;
   d.push_back({1, 0.9f, Box2d{0, 0, 10, 10}});

@@ -1,0 +1,170 @@
+// The whole system in the loop, as a user runs it: `gpos run --table sim` on digital-twin
+// scenarios with the shipped models — the pipeline, the confirmation workflow, the motion gate and
+// the simulated table behind its real Modbus TCP server, on one virtual clock. Each case reads the
+// run's summary.json and audit.jsonl and asserts what moved, what stopped and why (SAFETY.md's
+// fault matrix rows for the operator stop, the enable, the camera and the table).
+//
+// Scenario seed 3 of ok_hold is the demo's: confirmation at 4.77 s, the motion starts at 5.77 s.
+// Trigger mode keeps the runs short (the motion needs no hold); the hold-mode cases lengthen the
+// hold only as far as they need.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "gpos/core/json.h"
+#include "gpos/testing/status_matchers.h"
+
+namespace {
+namespace fs = std::filesystem;
+using ::gpos::Json;
+using ::gpos::testing::TempDir;
+using ::testing::HasSubstr;
+
+struct LoopRun {
+  int code = -1;
+  std::string out;
+  Json summary;
+  std::vector<Json> audit;
+};
+
+LoopRun Gpos(const std::string& args, const std::string& out_dir) {
+  const char* bin = std::getenv("GPOS_BIN");
+  const char* src = std::getenv("GPOS_SOURCE_DIR");
+  const std::string models = (fs::path(src ? src : ".") / "models").string();
+  std::string cmd = std::string(bin ? bin : "bin/gpos") + " run " + args + " --table sim --quiet --models " + models +
+                    " --out " + out_dir + " 2>&1";
+  LoopRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream s(out_dir + "/summary.json");
+  if (s) r.summary = Json::parse(s, nullptr, false);
+  std::ifstream a(out_dir + "/audit.jsonl");
+  for (std::string line; std::getline(a, line);) r.audit.push_back(Json::parse(line, nullptr, false));
+  return r;
+}
+
+int Count(const Json& arr, const std::string& key, const std::string& value) {
+  int c = 0;
+  for (const Json& e : arr)
+    if (e.contains(key) && e[key].is_string() && e[key].get<std::string>() == value) ++c;
+  return c;
+}
+
+// Trigger mode, an operator stop 1.2 s into the motion: one command, one stop from the operator,
+// the table at rest a few mm later, latched (nothing more is sent), every step in the audit log.
+TEST(ClosedLoopTest, OperatorStopDuringTheMotionStopsTheTable) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --operator-stop-at 7.0", dir.str());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Json& s = r.summary;
+  ASSERT_TRUE(s.is_object()) << r.out;
+  EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
+  EXPECT_EQ(s["arrivals"].get<int>(), 0);
+  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
+  const Json& stop = s["stops"][0];
+  EXPECT_EQ(stop["cause"].get<std::string>(), "operator_stop");
+  EXPECT_TRUE(stop["while_moving"].get<bool>());
+  // The stop decision comes on the first frame at or after the press (<= 33 ms) plus the wall time
+  // of that frame and the Modbus write.
+  EXPECT_LT(stop["latency_ms"].get<double>(), 100.0) << stop.dump();
+  // Braking from <= 100 mm/s at 500 mm/s^2: <= 10 mm, then at rest.
+  const double at_stop = stop["table_at_stop"]["position_mm"].get<double>();
+  const double final_pos = s["final_table"]["position_mm"].get<double>();
+  EXPECT_LE(std::abs(final_pos - at_stop), 12.0);
+  EXPECT_THAT(s["final_table"]["state"].get<std::string>(), HasSubstr("stopped"));
+  // One command only, the stop in the audit log with its cause.
+  int commands = 0, stops = 0;
+  for (const Json& a : r.audit) {
+    if (!a.contains("record") || a["record"] != "gate") continue;
+    commands += a["kind"] == "command";
+    stops += a["kind"] == "stop" && a["detail"].get<std::string>().find("operator_stop") != std::string::npos;
+  }
+  EXPECT_EQ(commands, 1);
+  EXPECT_GE(stops, 1);
+}
+
+// Hold mode: the technician withdraws ~1 s into the motion (the hold ends at 6.8 s): the enable is
+// lost and the table stops within rule 14's 250 ms of the last enable frame.
+TEST(ClosedLoopTest, HoldModeStopsWhenTheHandIsWithdrawn) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3&hold=5.1'", dir.str());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Json& s = r.summary;
+  ASSERT_TRUE(s.is_object()) << r.out;
+  EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
+  ASSERT_GE(s["stops"].size(), 1u);
+  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "enable_lost");
+  EXPECT_LT(s["stops"][0]["latency_ms"].get<double>(), 250.0);
+  EXPECT_EQ(Count(s["events"], "reason", "enable lost"), 2);  // the stop decision and cancelled
+}
+
+// A frozen camera during the motion (the driver repeats its last image): the camera monitor turns
+// unhealthy and the gate stops the table with that cause.
+TEST(ClosedLoopTest, FrozenCameraDuringTheMotionStopsTheTable) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault freeze@6.5", dir.str());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Json& s = r.summary;
+  ASSERT_TRUE(s.is_object()) << r.out;
+  EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
+  ASSERT_GE(s["stops"].size(), 1u);
+  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
+  EXPECT_THAT(s["stops"][0]["reason"].get<std::string>(), HasSubstr("frozen"));
+  EXPECT_LE(s["stops"][0]["t_s"].get<double>(), 6.5 + 0.2);
+  ASSERT_GE(s["camera_unhealthy"].size(), 1u);
+}
+
+// The table runs the wrong way (a drive wired backwards): the gate sees it against the expected
+// motion and stops, latched, with the cause.
+TEST(ClosedLoopTest, TableRunningTheWrongWayIsStoppedByTheGate) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --table-fault wrong_direction --table-fault-after 0.5",
+                     dir.str());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Json& s = r.summary;
+  ASSERT_TRUE(s.is_object()) << r.out;
+  EXPECT_EQ(s["motions"].get<int>(), 1);
+  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
+  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "wrong_direction");
+  EXPECT_EQ(s["stops"][0]["by"].get<std::string>(), "gate");
+  EXPECT_EQ(Count(s["events"], "kind", "fault"), 1) << s["events"].dump(1);
+}
+
+// A short hold (2 s) never confirms: no command at all.
+TEST(ClosedLoopTest, ShortHoldNeverMoves) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_short?seed=4'", dir.str());
+  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(r.summary.is_object()) << r.out;
+  EXPECT_EQ(r.summary["motions"].get<int>(), 0);
+  EXPECT_EQ(r.summary["commands"].size(), 0u);
+  EXPECT_FALSE(r.summary.contains("confirmed_at_s"));
+}
+
+// Bad table specs: a clear error, exit 2, nothing moves.
+TEST(ClosedLoopTest, BadTableSpecsAreRefused) {
+  const char* bin = std::getenv("GPOS_BIN");
+  const std::string b = bin ? bin : "bin/gpos";
+  for (const std::string& spec : {std::string("modbus://nohost"), std::string("tcp://1.2.3.4:5"),
+                                  std::string("modbus://127.0.0.1:99999"), std::string("modbus://127.0.0.1:1")}) {
+    const char* src = std::getenv("GPOS_SOURCE_DIR");
+    const std::string models = (fs::path(src ? src : ".") / "models").string();
+    FILE* p = popen((b + " run --source sim:ok_hold --quiet --limit 5 --models " + models + " --table " + spec + " 2>&1").c_str(), "r");
+    std::string out;
+    char buf[1024];
+    size_t n;
+    while ((n = fread(buf, 1, sizeof(buf), p)) > 0) out.append(buf, n);
+    const int status = pclose(p);
+    EXPECT_NE(WEXITSTATUS(status), 0) << spec;
+    EXPECT_THAT(out, ::testing::AnyOf(HasSubstr("--table"), HasSubstr("cannot connect"))) << out;
+  }
+}
+
+}  // namespace
