@@ -62,7 +62,7 @@ std::vector<Detection> NmsPerCategory(const std::vector<Detection>& dets, double
 }
 
 namespace {
-constexpr double kAttachMargin = 0.25;  // of the body box's larger side
+constexpr double kAttachMargin = 0.0;  // of the body box's larger side
 }  // namespace
 
 void AttachHandsAndMarkPatient(std::vector<Detection>* dets, double patient_threshold) {

@@ -33,8 +33,11 @@ std::vector<int> Nms(const std::vector<Box2d>& boxes, const std::vector<float>& 
 std::vector<Detection> NmsPerCategory(const std::vector<Detection>& dets, double iou_threshold);
 
 // For every hand: body_index = the body whose centre is nearest to hand centre + vector
-// (core AssociateHand), provided that point lies inside that body's box grown by 25 % of its
-// larger side; else -1 (no bodies, or the hand's own body was not detected). The bed is the
+// (core AssociateHand), provided that point lies inside that body's box; else -1 (no bodies, or
+// the hand's own body was not detected). On the held-out twin benchmarks (500 frames each, seeds
+// 9201-9203) this raised the pipeline's TP rate from 0.599 / 0.424 / 0.581 to 0.646 / 0.470 /
+// 0.585 at TN 0.954 / 0.979 / 0.947 (was 0.958 / 0.983 / 0.944): fewer technician hands given to
+// the patient when the technician's body is missed. The bed is the
 // best-scoring bed detection; a body is the patient when IsPatientBody(body, bed)
 // (area(body ∩ bed) / area(body) > 0.65), and a hand is the patient's when its body is, or — with
 // no body attached — when hand centre + vector lies inside the bed box (its body would be on the

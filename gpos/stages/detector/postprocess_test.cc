@@ -119,8 +119,11 @@ TEST(AttachTest, HandWhoseBodyWasMissedIsNotGivenToThePatient) {
   AttachHandsAndMarkPatient(&d);
   EXPECT_EQ(d[2].body_index, -1);
   EXPECT_FALSE(d[2].is_patient);
-  // Within the margin of the patient's box (25 % of 360 px = 90 px): attached, the patient's.
-  d[2].assoc_px = Vec2d(100, 0);  // -> (237, 267), 33 px left of the patient's box
+  // 2 px short of the patient's box: still unattached; inside it: attached, the patient's.
+  d[2].assoc_px = Vec2d(130.5, 0);  // -> (268, 267.5)
+  AttachHandsAndMarkPatient(&d);
+  EXPECT_EQ(d[2].body_index, -1);
+  d[2].assoc_px = Vec2d(133, 0);  // -> (270.5, 267.5)
   AttachHandsAndMarkPatient(&d);
   EXPECT_EQ(d[2].body_index, 1);
   EXPECT_TRUE(d[2].is_patient);
