@@ -2,6 +2,7 @@
 add_subdirectory(core)
 add_subdirectory(testing)
 add_subdirectory(io)
+add_subdirectory(calib)
 add_subdirectory(sim)
 add_subdirectory(eval)
 add_subdirectory(data)

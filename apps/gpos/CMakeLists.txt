@@ -9,3 +9,4 @@ target_link_libraries(gpos PRIVATE gpos_train gpos_detector)
 # The runtime pipeline: gpos run, gpos eval benchmark, gpos bench pipeline.
 target_link_libraries(gpos PRIVATE gpos_pipeline gpos_workflow)
 target_link_libraries(gpos PRIVATE gpos_control)
+target_link_libraries(gpos PRIVATE gpos_calib)

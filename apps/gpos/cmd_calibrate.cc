@@ -1,8 +1,209 @@
-// apps/gpos/cmd_calibrate.cc: `gpos calibrate` (placeholder: being built).
+// apps/gpos/cmd_calibrate.cc: `gpos calibrate` — solve T_scanner_camera from views of a ChArUco
+// board lying in its jig on the table at several table positions (a recording whose index carries
+// the table state of every frame), write the calibration file (with its sha256), and
+// `gpos calibrate --check`: verify a stored calibration against one new view, failing loudly when
+// the camera has moved by more than 2 mm at the table. docs/calibration.md.
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
 #include "apps/gpos/commands.h"
+#include "gpos/calib/calibration_file.h"
+#include "gpos/calib/charuco_calibration.h"
 
 namespace gpos::cli {
 
-void AddCalibrateCommand(CLI::App& app) { (void)app; }
+namespace {
+
+struct CalibrateArgs {
+  std::string views, out, board_file, camera_file, calib;
+  std::vector<size_t> frames;
+  size_t frame = 0;
+  bool check = false, overwrite = false;
+  calib::BoardSpec board;
+  calib::SolveOptions solve;
+  double max_mm = calib::kMaxCheckDisplacementMm;
+  double max_residual_mm = calib::kMaxAcceptedResidualMm;
+};
+
+std::string Fixed(double v, int digits = 3) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << v;
+  return os.str();
+}
+
+void PrintTransform(const Isometry3d& T) {
+  const Eigen::Matrix4d m = T.matrix();
+  for (int r = 0; r < 4; ++r) {
+    std::cout << "    [";
+    for (int c = 0; c < 4; ++c)
+      std::cout << std::setw(12) << ((c == 3 && r < 3) ? Fixed(m(r, c) * 1000.0, 3) : Fixed(m(r, c), 7))
+                << (c < 3 ? "," : "");
+    std::cout << "]\n";
+  }
+}
+
+// --camera FILE: a camera object (core/json.h) or any JSON file with a "camera" object (a
+// recording.json, a calibration file).
+StatusOr<PinholeCamera> LoadCamera(const std::string& path) {
+  GPOS_ASSIGN_OR_RETURN(Json j, ReadJsonFile(path));
+  if (j.is_object() && j.contains("camera")) return CameraFromJson(j["camera"], path + ": \"camera\"");
+  return CameraFromJson(j, path);
+}
+
+Status RunCalibrate(const CalibrateArgs& a) {
+  if (a.views.empty()) return InvalidArgumentError("calibrate: --views DIR (a recording of the board) is required");
+  if (a.out.empty()) return InvalidArgumentError("calibrate: --out FILE is required");
+  GPOS_RETURN_IF_ERROR(a.board.Validate());
+  PinholeCamera camera, given;
+  std::cout << "board: " << a.board.Describe() << "\n";
+  if (!a.camera_file.empty()) {
+    GPOS_ASSIGN_OR_RETURN(given, LoadCamera(a.camera_file));
+  }
+  GPOS_ASSIGN_OR_RETURN(std::vector<calib::BoardView> views,
+                        calib::DetectViewsInRecording(a.views, a.board, a.frames, &camera,
+                                                      a.camera_file.empty() ? nullptr : &given));
+  if (!a.camera_file.empty()) camera = given;
+  std::cout << "camera: " << camera.width_px << "x" << camera.height_px << ", fx " << Fixed(camera.fx, 2) << " fy "
+            << Fixed(camera.fy, 2) << " cx " << Fixed(camera.cx, 2) << " cy " << Fixed(camera.cy, 2) << " k1 "
+            << camera.distortion.k1 << " k2 " << camera.distortion.k2
+            << (a.camera_file.empty() ? " (the recording's)" : " (" + a.camera_file + ")") << "\n";
+  for (const calib::BoardView& v : views)
+    std::cout << "  " << v.source << ": table " << v.table.position_mm << " / " << v.table.height_mm << " mm, "
+              << v.markers << " markers, " << v.ids.size() << " corners\n";
+  GPOS_ASSIGN_OR_RETURN(calib::SolveResult r, calib::SolveTScannerCamera(a.board, camera, views, a.solve));
+  for (const std::string& s : r.skipped) std::cout << "  " << s << "\n";
+  calib::Calibration cal = calib::MakeCalibration(a.board, camera, views, r, a.solve);
+  std::cout << "solved: " << r.views_used << " views, " << r.inliers << " of " << r.corners_total
+            << " corners inliers; residual " << Fixed(r.residual_mm) << " mm RMS, " << Fixed(r.residual_px)
+            << " px RMS\n"
+            << "  T_scanner_camera (camera -> scanner, translation mm):\n";
+  PrintTransform(r.T_scanner_camera);
+  const Vec3d c = r.T_scanner_camera.translation() * 1000.0;
+  std::cout << "  camera centre in the scanner frame: (" << Fixed(c.x(), 1) << ", " << Fixed(c.y(), 1) << ", "
+            << Fixed(c.z(), 1) << ") mm\n";
+  Status accepted = calib::CheckAccepted(cal, a.max_residual_mm);
+  if (!accepted.ok()) return accepted.WithContext("calibrate: not written");
+  GPOS_RETURN_IF_ERROR(calib::SaveCalibration(a.out, cal));
+  GPOS_ASSIGN_OR_RETURN(calib::Calibration back, calib::LoadCalibration(a.out));  // read back: checksum
+  std::cout << "wrote " << a.out << " (accepted: residual " << Fixed(back.residual_mm) << " mm <= "
+            << a.max_residual_mm << " mm, SAFETY 9; sha256 " << CalibrationToJson(back)["sha256"].get<std::string>().substr(0, 16)
+            << "...)\n";
+  return OkStatus();
+}
+
+Status RunCheck(const CalibrateArgs& a) {
+  if (a.calib.empty()) return InvalidArgumentError("calibrate --check: --calib FILE is required");
+  if (a.views.empty()) return InvalidArgumentError("calibrate --check: --views DIR (a recording of the board) is required");
+  GPOS_ASSIGN_OR_RETURN(calib::Calibration cal, calib::LoadCalibration(a.calib));
+  GPOS_RETURN_IF_ERROR(calib::CheckAccepted(cal, a.max_residual_mm).WithContext(a.calib));
+  std::cout << "calibration " << a.calib << ": " << cal.date << ", " << cal.views << " views, residual "
+            << Fixed(cal.residual_mm) << " mm (checksum ok, accepted)\n"
+            << "board: " << a.board.Describe() << "\n";
+  PinholeCamera rec_camera;
+  // Detection with the stored intrinsics (refused when the frame size differs from them).
+  GPOS_ASSIGN_OR_RETURN(std::vector<calib::BoardView> views,
+                        calib::DetectViewsInRecording(a.views, a.board, {a.frame}, &rec_camera, &cal.camera));
+  const calib::BoardView& v = views[0];
+  std::cout << "  " << v.source << ": table " << v.table.position_mm << " / " << v.table.height_mm << " mm, "
+            << v.markers << " markers, " << v.ids.size() << " corners\n";
+  GPOS_ASSIGN_OR_RETURN(calib::CheckResult r, calib::CheckView(cal, a.board, v, a.max_mm));
+  std::cout << "board seen vs where the calibration and the table put it: max " << Fixed(r.max_displacement_mm)
+            << " mm, mean " << Fixed(r.mean_displacement_mm) << " mm over " << r.corners << " corners (shift "
+            << Fixed(r.mean_shift_mm.x(), 2) << ", " << Fixed(r.mean_shift_mm.y(), 2) << ", "
+            << Fixed(r.mean_shift_mm.z(), 2) << " mm, scanner frame); reprojection " << Fixed(r.reprojection_px)
+            << " px RMS\n";
+  if (!r.passed)
+    return FailedPreconditionError(
+        "calibration check FAILED: the board is seen " + Fixed(r.max_displacement_mm) +
+        " mm (max over the corners) from where " + a.calib + " and the table position put it, more than " +
+        Fixed(a.max_mm, 1) + " mm: the camera (or the jig) has moved; do not position patients, recalibrate");
+  std::cout << "check passed: within " << Fixed(a.max_mm, 1) << " mm at the table\n";
+  return OkStatus();
+}
+
+}  // namespace
+
+void AddCalibrateCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "calibrate", "Camera-to-scanner calibration from a ChArUco board on the table (and --check it)");
+  static CalibrateArgs a;
+  static std::string frames_csv;
+  cmd->add_option("--views", a.views, "recording of the board at several table positions (per-frame table state)");
+  cmd->add_option("--out", a.out, "calibration file to write (JSON with sha256)");
+  cmd->add_flag("--check", a.check, "verify --calib against one view of --views instead of calibrating");
+  cmd->add_option("--calib", a.calib, "--check: the stored calibration file");
+  cmd->add_option("--frame", a.frame, "--check: the frame (0-based index) of --views to check with")->capture_default_str();
+  cmd->add_option("--frames", frames_csv, "calibrate: only these frames, e.g. 0,2,5 (default: all)");
+  cmd->add_option("--camera", a.camera_file,
+                  "intrinsics JSON (a camera object, or a file with one under \"camera\"); default: the recording's");
+  auto* board_file = cmd->add_option("--board", a.board_file, "board + jig JSON (keys as the options below)");
+  auto* sx = cmd->add_option("--squares-x", a.board.squares_x, "board squares along the table")->capture_default_str();
+  auto* sy = cmd->add_option("--squares-y", a.board.squares_y, "board squares across the table")->capture_default_str();
+  auto* sq = cmd->add_option("--square-mm", a.board.square_mm, "chessboard square side, mm")->capture_default_str();
+  auto* mk = cmd->add_option("--marker-mm", a.board.marker_mm, "ArUco marker side, mm")->capture_default_str();
+  auto* dc = cmd->add_option("--dictionary", a.board.dictionary, "ArUco dictionary")->capture_default_str();
+  auto* gap = cmd->add_option("--jig-gap-mm", a.board.jig_head_gap_mm, "table head end -> board edge, mm")
+                  ->capture_default_str();
+  auto* lat = cmd->add_option("--jig-lateral-mm", a.board.jig_lateral_mm, "board centre line offset along x, mm")
+                  ->capture_default_str();
+  auto* th = cmd->add_option("--thickness-mm", a.board.thickness_mm, "board face above the table top, mm")
+                 ->capture_default_str();
+  cmd->add_option("--ransac-px", a.solve.ransac_px, "RANSAC inlier threshold, px")->capture_default_str();
+  cmd->add_option("--inlier-px", a.solve.inlier_px, "final inlier threshold, px")->capture_default_str();
+  cmd->add_option("--min-views", a.solve.min_views, "views needed")->capture_default_str();
+  cmd->add_option("--min-corners-per-view", a.solve.min_corners_per_view, "corners for a view to count")
+      ->capture_default_str();
+  cmd->add_option("--max-residual-mm", a.max_residual_mm, "acceptance (SAFETY 9): residual RMS at most, mm")
+      ->capture_default_str();
+  cmd->add_option("--max-mm", a.max_mm, "--check: largest board displacement at the table, mm")->capture_default_str();
+  cmd->footer(
+      "Examples:\n"
+      "  gpos simulate calibration --seed 1 --positions 8 --out runs/calib_views\n"
+      "  gpos calibrate --views runs/calib_views --out runs/calib.json\n"
+      "  gpos simulate calibration --seed 1 --tables=-600:-300 --out runs/calib_check\n"
+      "  gpos calibrate --check --calib runs/calib.json --views runs/calib_check\n"
+      "  gpos simulate calibration --seed 1 --tables=-600:-300 --camera-shift-mm 3,0,0 --out runs/calib_moved\n"
+      "  gpos calibrate --check --calib runs/calib.json --views runs/calib_moved     # fails: moved 3 mm\n"
+      "  gpos calibrate --views DIR --out calib.json --board board.json --camera factory_intrinsics.json\n"
+      "The board lies face up in its jig (docs/calibration.md): x along the table away from the bore,\n"
+      "its first edge --jig-gap-mm from the table's head end, centred across the table.");
+  cmd->callback([sx, sy, sq, mk, dc, gap, lat, th, board_file] {
+    (void)board_file;
+    if (!a.board_file.empty()) {
+      // The file, then any board option given on the command line on top of it.
+      calib::BoardSpec cli = a.board;
+      auto b = calib::LoadBoardFile(a.board_file);
+      if (!b.ok()) return Fail(b.status());
+      a.board = *b;
+      if (sx->count()) a.board.squares_x = cli.squares_x;
+      if (sy->count()) a.board.squares_y = cli.squares_y;
+      if (sq->count()) a.board.square_mm = cli.square_mm;
+      if (mk->count()) a.board.marker_mm = cli.marker_mm;
+      if (dc->count()) a.board.dictionary = cli.dictionary;
+      if (gap->count()) a.board.jig_head_gap_mm = cli.jig_head_gap_mm;
+      if (lat->count()) a.board.jig_lateral_mm = cli.jig_lateral_mm;
+      if (th->count()) a.board.thickness_mm = cli.thickness_mm;
+    }
+    a.frames.clear();
+    if (!frames_csv.empty()) {
+      std::stringstream ss(frames_csv);
+      std::string item;
+      while (std::getline(ss, item, ',')) {
+        try {
+          size_t used = 0;
+          const long v = std::stol(item, &used);
+          if (used != item.size() || v < 0) throw std::invalid_argument(item);
+          a.frames.push_back(static_cast<size_t>(v));
+        } catch (...) {
+          return Fail(InvalidArgumentError("--frames: '" + item + "' is not a frame index (0-based)"));
+        }
+      }
+    }
+    Status s = a.check ? RunCheck(a) : RunCalibrate(a);
+    if (!s.ok()) return Fail(s);
+  });
+}
 
 }  // namespace gpos::cli

@@ -1,5 +1,7 @@
-// apps/gpos/cmd_simulate.cc: `gpos simulate {scenario,dataset,preview}`.
+// apps/gpos/cmd_simulate.cc: `gpos simulate {scenario,dataset,preview,calibration}`.
 #include <algorithm>
+#include <cmath>
+#include <sstream>
 #include <atomic>
 #include <filesystem>
 #include <thread>
@@ -8,8 +10,10 @@
 
 #include "apps/gpos/commands.h"
 #include "apps/gpos/run_loop.h"
+#include "gpos/calib/charuco_calibration.h"
 #include "gpos/core/progress.h"
 #include "gpos/io/recording.h"
+#include "gpos/sim/calibration_views.h"
 #include "gpos/sim/dataset.h"
 #include "gpos/sim/preview.h"
 #include "gpos/sim/scenario.h"
@@ -95,7 +99,8 @@ void AddSimulateCommand(CLI::App& app) {
       "  gpos simulate scenario ok_hold --seed 3 --out runs/ok_hold\n"
       "  gpos simulate dataset --task detect --count 2000 --seed 1 --out data/detect_train\n"
       "  gpos simulate dataset --task benchmark --count 4000 --seed 7 --lighting dark --gloves random --out data/bench\n"
-      "  gpos simulate preview --seed 1 --out docs/images/twin_preview.png");
+      "  gpos simulate preview --seed 1 --out docs/images/twin_preview.png\n"
+      "  gpos simulate calibration --seed 1 --positions 8 --out runs/calib_views");
 
   // --- scenario ---
   {
@@ -166,6 +171,98 @@ void AddSimulateCommand(CLI::App& app) {
                 << " from " << stats->frames << " frames, " << stats->hands << " hands (median " << stats->hand_size_px_median
                 << " px), " << stats->ok_items << (o.task == sim::DatasetTask::kHands ? " OK crops" : " okay frames")
                 << ", " << stats->seconds << " s (" << stats->frames / std::max(1e-9, stats->seconds) << " frames/s)\n";
+    });
+  }
+
+  // --- calibration ---
+  {
+    auto* cmd = sim->add_subcommand(
+        "calibration", "Views of the ChArUco calibration board on the table at N table positions (a recording)");
+    static sim::PanelViewsOptions o;
+    static calib::BoardSpec board;
+    static std::string out, board_file, resolution = "1280x960", tables, shift;
+    static bool overwrite = false;
+    static double texels_per_mm = 2.0, print_blur_mm = 3.0;
+    o.threads = 2;
+    o.positions = 8;
+    cmd->add_option("--out", out, "output recording folder")->required();
+    cmd->add_option("--seed", o.seed, "seed of the room (camera, lights, sensor) and the positions")->capture_default_str();
+    cmd->add_option("--positions", o.positions, "table states (views), spread over the travel")->capture_default_str();
+    cmd->add_option("--tables", tables, "exact table states instead, POSITION:HEIGHT mm, comma separated (-600:-300,...)");
+    cmd->add_option("--camera-shift-mm", shift, "move the true camera by X,Y,Z mm (scanner frame) after choosing the views");
+    cmd->add_option("--sensor-key", o.sensor_key, "sensor noise stream of the views")->capture_default_str();
+    cmd->add_option("--resolution", resolution, "frame size WxH")->capture_default_str();
+    cmd->add_option("--camera-height", o.camera_height_m, "camera height above the floor in m (0 = random 2.0-3.0)")
+        ->capture_default_str();
+    cmd->add_option("--position-min", o.position_min_mm, "table travel: lowest position, mm")->capture_default_str();
+    cmd->add_option("--position-max", o.position_max_mm, "table travel: highest position, mm")->capture_default_str();
+    cmd->add_option("--height-min", o.height_min_mm, "table travel: lowest height, mm")->capture_default_str();
+    cmd->add_option("--height-max", o.height_max_mm, "table travel: highest height, mm")->capture_default_str();
+    cmd->add_option("--board", board_file, "board + jig JSON (gpos calibrate --board); default: the standard board");
+    cmd->add_option("--texels-per-mm", texels_per_mm, "board texture resolution")->capture_default_str();
+    cmd->add_option("--print-blur-mm", print_blur_mm, "texture pre-filter (Gaussian sigma, mm)")->capture_default_str();
+    cmd->add_option("--threads", o.threads, "render threads")->capture_default_str();
+    cmd->add_flag("--overwrite", overwrite, "replace an existing output folder");
+    cmd->footer(
+        "Examples:\n"
+        "  gpos simulate calibration --seed 1 --positions 8 --out runs/calib_views\n"
+        "  gpos simulate calibration --seed 1 --tables=-600:-300 --camera-shift-mm 3,0,0 --out runs/calib_moved\n"
+        "Writes colour, depth, the table state of every frame, the TRUE camera and T_scanner_camera\n"
+        "(recording.json) and truth.jsonl (T_scanner_camera_true, T_scanner_panel). docs/calibration.md.");
+    cmd->callback([] {
+      if (!board_file.empty()) {
+        auto b = calib::LoadBoardFile(board_file);
+        if (!b.ok()) return Fail(b.status());
+        board = *b;
+      }
+      auto wh = sim::ParseResolution(resolution);
+      if (!wh.ok()) return Fail(wh.status());
+      o.width_px = wh->first;
+      o.height_px = wh->second;
+      o.tables.clear();
+      if (!tables.empty()) {
+        std::stringstream ss(tables);
+        std::string item;
+        while (std::getline(ss, item, ',')) {
+          double p = 0, h = 0;
+          char colon = 0, extra = 0;
+          std::stringstream is(item);
+          if (!(is >> p >> colon >> h) || colon != ':' || (is >> extra) || !std::isfinite(p) || !std::isfinite(h))
+            return Fail(InvalidArgumentError("--tables: '" + item + "' is not POSITION:HEIGHT (mm)"));
+          o.tables.push_back(TableState{p, h});
+        }
+      }
+      o.camera_motion = Isometry3d::Identity();
+      if (!shift.empty()) {
+        std::stringstream ss(shift);
+        double x = 0, y = 0, z = 0;
+        char c1 = 0, c2 = 0, extra = 0;
+        if (!(ss >> x >> c1 >> y >> c2 >> z) || c1 != ',' || c2 != ',' || (ss >> extra))
+          return Fail(InvalidArgumentError("--camera-shift-mm: '" + shift + "' is not X,Y,Z (mm)"));
+        o.camera_motion.translation() = Vec3d(x, y, z) * 1e-3;
+      }
+      auto img = calib::DrawBoard(board, texels_per_mm);
+      if (!img.ok()) return Fail(img.status());
+      auto tex = sim::MakePanelTexture(*img, board.width_mm() * 1e-3, board.height_mm() * 1e-3,
+                                       print_blur_mm * texels_per_mm);
+      if (!tex.ok()) return Fail(tex.status());
+      sim::TablePanel panel;
+      panel.image = *tex;
+      panel.table_from_panel = board.T_table_board();
+      panel.thickness_m = board.thickness_mm * 1e-3;
+      sim::PanelViews plan;
+      Status s = sim::WritePanelRecording(out, panel, o, overwrite, &plan);
+      if (!s.ok()) return Fail(s);
+      std::cout << "board: " << board.Describe() << "\n";
+      for (size_t i = 0; i < plan.tables.size(); ++i)
+        std::cout << "  frame " << i << ": table position " << plan.tables[i].position_mm << " mm, height "
+                  << plan.tables[i].height_mm << " mm\n";
+      const Isometry3d& T = plan.spec.room.T_scanner_from_camera;
+      const Vec3d c = T.translation() * 1000.0;
+      std::cout << "true camera: " << plan.spec.room.camera.width_px << "x" << plan.spec.room.camera.height_px
+                << ", centre (" << c.x() << ", " << c.y() << ", " << c.z() << ") mm in the scanner frame"
+                << (shift.empty() ? "" : " (shifted by " + shift + " mm)") << "\n"
+                << "wrote " << out << " (" << plan.tables.size() << " frames, seed " << o.seed << ")\n";
     });
   }
 

@@ -2586,6 +2586,23 @@ Vec3f MaterialAlbedo(const Material& m, const Vec3d& p_world, const Vec3d& p_loc
                              static_cast<int64_t>(FastFloor(v / scale));
       return (parity & 1) ? m.albedo2 : m.albedo;
     }
+    case Texture::kImage: {
+      const ImageTexture* im = m.image.get();
+      if (!im || im->width <= 0 || im->height <= 0 || std::abs(n_local.z()) < 0.5 || !(im->extent_x_m > 0) ||
+          !(im->extent_y_m > 0) || im->texels.size() != static_cast<size_t>(im->width) * im->height)
+        return m.albedo;
+      // Texel space: x in [0, width) along the columns; texel centres at c + 0.5.
+      const double x = (p_local.x() / im->extent_x_m + 0.5) * im->width - 0.5;
+      const double y = (p_local.y() / im->extent_y_m + 0.5) * im->height - 0.5;
+      const double cx = std::clamp(x, 0.0, im->width - 1.0), cy = std::clamp(y, 0.0, im->height - 1.0);
+      const int x0 = std::min(static_cast<int>(cx), im->width - 1), y0 = std::min(static_cast<int>(cy), im->height - 1);
+      const int x1 = std::min(x0 + 1, im->width - 1), y1 = std::min(y0 + 1, im->height - 1);
+      const float fx = static_cast<float>(cx - x0), fy = static_cast<float>(cy - y0);
+      const Vec3f* t = im->texels.data();
+      const Vec3f top = t[y0 * im->width + x0] * (1 - fx) + t[y0 * im->width + x1] * fx;
+      const Vec3f bot = t[y1 * im->width + x0] * (1 - fx) + t[y1 * im->width + x1] * fx;
+      return top * (1 - fy) + bot * fy;
+    }
   }
   return m.albedo;
 }

@@ -110,6 +110,12 @@ void AddRoom(const SceneSpec& spec, const RoomLayout& L, Scene& scene) {
     scene.AddBox(Translation(Vec3d(0, 0.5 * (ped_top + fy), r.gantry_face_z_m - 1.25)),
                  Vec3d(0.22, 0.5 * (ped_top - fy), 0.55), table);
   }
+  if (r.empty_table) {  // calibration views: nothing on the table
+    scene.lights = r.lights;
+    float amb = static_cast<float>(0.05 * r.light_level + 0.002);
+    scene.ambient = Vec3f(amb, amb, amb);
+    return;
+  }
   // Coil.
   const Vec3d& cc = L.coil_centre_world;
   switch (r.coil) {
@@ -216,7 +222,7 @@ BuiltScene BuildScene(const SceneSpec& spec) {
   AddRoom(spec, out.layout, out.scene);
   Rng geometry_rng(0x5eedULL);  // body geometry details are a function of the spec only
   // Patient.
-  {
+  if (!spec.room.empty_table) {
     const PersonSpec& p = spec.patient;
     BodyMaterials m = MakeBodyMaterials(out.scene, p.look, "patient");
     std::array<HandPose, 2> poses = {p.hands[0].pose, p.hands[1].pose};
@@ -252,6 +258,21 @@ BuiltScene BuildScene(const SceneSpec& spec) {
     bp.build = BuildTechnician(out.scene, shape, p.feet, p.yaw_rad, wrists, poses, m, BodyInstance(ti),
                                {HandInstance(ti, 0), HandInstance(ti, 1)}, geometry_rng);
     out.people.push_back(std::move(bp));
+  }
+  // A printed panel on the table top (calibration board), last so that nothing else changes.
+  if (spec.room.panel && spec.room.panel->image) {
+    const TablePanel& pn = *spec.room.panel;
+    const ImageTexture& im = *pn.image;
+    Material m = Mat("panel", Vec3f(0.8f, 0.8f, 0.8f), Texture::kImage, 0.f, 0.05f, 0.02f, 8.f);
+    m.image = pn.image;
+    const int mat = out.scene.AddMaterial(m);
+    const Isometry3d world_from_table =
+        Translation(Vec3d(0, spec.room.table.height_mm * 1e-3, spec.room.table.position_mm * 1e-3));
+    const Isometry3d pose =
+        world_from_table * pn.table_from_panel *
+        Translation(Vec3d(0.5 * im.extent_x_m, 0.5 * im.extent_y_m, 0.5 * pn.thickness_m));
+    out.scene.AddBox(pose, Vec3d(0.5 * im.extent_x_m, 0.5 * im.extent_y_m, 0.5 * pn.thickness_m), mat,
+                     kInstancePanel);
   }
   return out;
 }

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,18 @@ enum class Texture {
   kFolds,    // soft stripes along local x with noise: sheets, scrubs
   kTiles,    // floor tiles with grout lines
   kChecker,  // checker board of two colours (albedo and albedo2)
+  kImage,    // Material::image over the object's local x-y plane (printed panels: calibration boards)
+};
+
+// The texels of a Texture::kImage material: linear RGB, row-major. The image spans the object's
+// local x in [-extent_x_m / 2, extent_x_m / 2] along its columns and local y in
+// [-extent_y_m / 2, extent_y_m / 2] along its rows; texel (c, r) covers [c, c + 1) x [r, r + 1) of
+// that span in texel units. Sampled bilinearly between texel centres (clamped at the border), on the
+// faces whose local normal is +-z; the object's other faces show `albedo`.
+struct ImageTexture {
+  int width = 0, height = 0;
+  std::vector<Vec3f> texels;  // width * height, linear RGB in [0, 1]
+  double extent_x_m = 0, extent_y_m = 0;
 };
 
 struct Material {
@@ -43,6 +56,7 @@ struct Material {
   float subsurface = 0.0f;      // 0..1 wrap-lighting softness (skin)
   float emissive = 0.0f;        // self-lit strength (bore light, screens), linear
   float depth_dropout = 0.0f;   // 0..1 chance that the depth sensor gets no return (black, shiny)
+  std::shared_ptr<const ImageTexture> image;  // Texture::kImage only
 };
 
 enum class PrimitiveType {

@@ -20,6 +20,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -111,6 +112,18 @@ struct ClutterItem {
   Vec3f color{0.8f, 0.8f, 0.8f};
 };
 
+// A flat printed panel lying on the table top and moving with it: the calibration board
+// (docs/calibration.md). Panel frame: origin at the image's top-left corner, x along the image
+// columns, y along its rows, z = x × y into the panel; the printed face is z = 0 and faces -z.
+// Table frame: origin on the table top's centre line at its head end, world (0, table.height_mm,
+// table.position_mm) / 1000, axes parallel to the world's. The image (its extent is the panel's
+// size) is rendered on the printed face; the panel is thickness_m thick, behind the face.
+struct TablePanel {
+  std::shared_ptr<const ImageTexture> image;
+  Isometry3d table_from_panel = Isometry3d::Identity();
+  double thickness_m = 0.003;
+};
+
 struct RoomSpec {
   // Camera and sensor.
   PinholeCamera camera;
@@ -138,6 +151,10 @@ struct RoomSpec {
   Vec3f coil_color{0.8f, 0.8f, 0.82f};
   std::vector<ClutterItem> clutter;
   Glove glove = Glove::kNone;     // the technicians' gloves in this scene
+  // Calibration views (sim/calibration_views.h); both off in every ordinary scene, which then
+  // renders exactly as before.
+  std::optional<TablePanel> panel;  // a printed panel on the table top (instance kInstancePanel)
+  bool empty_table = false;         // no patient, coil, pillow or clutter on the table
 };
 
 struct SceneSpec {

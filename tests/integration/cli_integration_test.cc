@@ -168,3 +168,40 @@ TEST(CliTest, PreviewWritesAnImage) {
 }
 
 }  // namespace
+
+// gpos calibrate (docs/calibration.md), end to end on the twin: simulate the board views,
+// calibrate, --check an unmoved and a moved (3 mm) camera, and refuse a tampered file.
+TEST(CliTest, CalibrateAndCheck) {
+  TempDir dir;
+  const std::string views = dir.str() + "/views", calib = dir.str() + "/calib.json";
+  CliRun r = Gpos("simulate calibration --seed 1 --positions 8 --out " + views);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = Gpos("calibrate --views " + views + " --out " + calib);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("8 views"));
+  EXPECT_THAT(r.out, HasSubstr("wrote " + calib));
+  auto j = gpos::ReadJsonFile(calib);
+  ASSERT_TRUE(j.ok());
+  EXPECT_LT((*j)["residual_mm"].get<double>(), 2.0);
+  r = Gpos("simulate calibration --seed 1 --tables=-600:-300 --out " + dir.str() + "/same");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = Gpos("calibrate --check --calib " + calib + " --views " + dir.str() + "/same");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("check passed"));
+  r = Gpos("simulate calibration --seed 1 --tables=-600:-300 --camera-shift-mm 3,0,0 --out " + dir.str() + "/moved");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = Gpos("calibrate --check --calib " + calib + " --views " + dir.str() + "/moved");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("calibration check FAILED"));
+  (*j)["residual_mm"] = 0.001;  // an edit without a new checksum
+  gpos::Status w = gpos::WriteJsonFile(calib, *j);
+  ASSERT_TRUE(w.ok());
+  r = Gpos("calibrate --check --calib " + calib + " --views " + dir.str() + "/same");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr(calib + ": checksum mismatch"));
+  r = Gpos("calibrate --views " + dir.str() + "/nope --out " + dir.str() + "/c2.json");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_FALSE(fs::exists(dir.str() + "/c2.json"));
+  CliRun h = Gpos("calibrate --help");
+  for (const char* o : {"--views", "--check", "--board", "--square-mm", "=110", "Examples"}) EXPECT_THAT(h.out, HasSubstr(o));
+}
