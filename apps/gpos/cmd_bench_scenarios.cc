@@ -21,6 +21,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "apps/gpos/commands.h"
 #include "apps/gpos/run_loop.h"
@@ -210,9 +211,150 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
   return OkStatus();
 }
 
+struct FaultBenchArgs {
+  std::string json, out = "runs/bench_faults", models = "models", only;
+  uint64_t seed = 3;
+  int threads = 2;
+};
+
+// SAFETY.md's fault matrix rows that one `gpos run` can inject, on ok_hold (the motion starts at
+// about 5.8 s for seed 3): during the dwell (3.0 s) the confirmation must not complete; during the
+// motion (6.5 s) the table must stop; each with the event that says why.
+Status RunBenchFaults(const FaultBenchArgs& a) {
+  struct Case {
+    std::string name, args, expect;  // expect: "no_motion" | "stop" | "report"
+  };
+  const std::vector<Case> cases = {
+      {"camera dropout in the dwell", "--camera-fault dropout@3.0-3.6", "no_motion"},
+      {"camera dropout in the motion", "--camera-fault dropout@6.5-7.1", "stop"},
+      {"camera freeze in the dwell", "--camera-fault freeze@3.0-3.6", "no_motion"},
+      {"camera freeze in the motion", "--camera-fault freeze@6.5", "stop"},
+      {"frames delayed 200 ms in the motion", "--camera-fault delay@6.5:200ms", "stop"},
+      {"frames delayed 1 s in the motion", "--camera-fault delay@6.5:1s", "stop"},
+      {"rate drop to 5 FPS in the dwell", "--camera-fault rate@3.0:5fps", "no_motion"},
+      {"rate drop to 5 FPS in the motion", "--camera-fault rate@6.5:5fps", "stop"},
+      {"30 % frame loss throughout", "--camera-fault loss@0:30%", "report"},
+      {"timestamps backwards in the motion", "--camera-fault timeback@6.5", "stop"},
+      {"timestamps jump 2 s in the motion", "--camera-fault timejump@6.5:2s", "stop"},
+      {"colour/depth out of sync in the motion", "--camera-fault desync@6.5:66ms", "stop"},
+      {"depth holes at the ring", "--camera-fault holes@0", "report"},
+      {"depth noise x5", "--camera-fault noise@0:5x", "report"},
+      {"depth scale bias +3 %", "--camera-fault bias@0:3%", "report"},
+      {"table stall", "--table-fault stall --table-fault-after 1", "stop"},
+      {"table wrong direction", "--table-fault wrong_direction --table-fault-after 1", "stop"},
+      {"table overspeed", "--table-fault overspeed --table-fault-after 1", "stop"},
+      {"table frozen position feedback", "--table-fault frozen_feedback --table-fault-after 1", "stop"},
+      {"table drive fault", "--table-fault drive --table-fault-after 1", "stop"},
+      {"manual table input in the motion", "--manual-input-after 1", "stop"},
+      {"operator stop in the motion", "--operator-stop-at 7.0", "stop"},
+      {"operator stop in the dwell", "--operator-stop-at 3.0", "no_motion"},
+  };
+  std::filesystem::create_directories(a.out);
+  ProgressBar bar("faults", static_cast<int64_t>(cases.size()), "runs");
+  Json rows = Json::array();
+  int passed = 0, checked = 0;
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const Case& c = cases[i];
+    if (!a.only.empty() && c.name.find(a.only) == std::string::npos) {
+      bar.Tick();
+      continue;
+    }
+    RunArgs ra;
+    ra.confirmation.enable = workflow::EnableMode::kTrigger;  // short runs: no hold through the motion
+    ra.source = "sim:ok_hold?seed=" + std::to_string(a.seed);
+    ra.out = a.out + "/" + std::to_string(i);
+    ra.quiet = true;
+    ra.print_summary = false;
+    ra.write_video = false;
+    ra.write_results = false;
+    ra.p.models_dir = a.models;
+    ra.p.threads = a.threads;
+    ra.table = "sim";
+    ra.software = "gpos bench faults";
+    // The case's options, parsed like gpos run's.
+    std::istringstream in(c.args);
+    for (std::string k, v; in >> k;) {
+      if (k == "--camera-fault" && in >> v) ra.camera_fault = v;
+      else if (k == "--table-fault" && in >> v) ra.table_fault = v;
+      else if (k == "--table-fault-after" && in >> v) ra.table_fault_after_s = std::stod(v);
+      else if (k == "--manual-input-after" && in >> v) ra.manual_input_after_s = std::stod(v);
+      else if (k == "--operator-stop-at" && in >> v) ra.operator_stop_at_s = std::stod(v);
+    }
+    GPOS_ASSIGN_OR_RETURN(Json j, RunPipelineOnSource(ra));
+    const int motions = j["motions"].get<int>(), arrivals = j["arrivals"].get<int>();
+    std::string why;
+    for (const Json& s : j["stops"])
+      if (s["while_moving"].get<bool>()) {
+        why = s["cause"].get<std::string>() + ": " + s["reason"].get<std::string>();
+        break;
+      }
+    if (why.empty())
+      for (const Json& e : j["events"])
+        if (e["kind"] == "cancelled" || e["kind"] == "stop" || e["kind"] == "refused") {
+          const std::string r = e["reason"].get<std::string>();
+          if (r != "flat hand" && r != "withdrawn" && r != "hold still") {
+            why = e["kind"].get<std::string>() + ": " + r;
+            break;
+          }
+        }
+    std::string outcome = motions == 0 ? "no motion" : arrivals > 0 ? "moved and arrived" : "moved, stopped";
+    bool pass = true;
+    if (c.expect == "no_motion") pass = motions == 0;
+    if (c.expect == "stop") pass = motions == 0 || (arrivals == 0 && !why.empty());
+    if (c.expect != "report") {
+      ++checked;
+      passed += pass;
+    }
+    Json row = {{"fault", c.name}, {"args", c.args}, {"expect", c.expect}, {"outcome", outcome},
+                {"motions", motions}, {"arrivals", arrivals}, {"why", why},
+                {"pass", c.expect == "report" ? Json(nullptr) : Json(pass)},
+                {"camera_unhealthy_spells", j["camera_unhealthy"].size()}};
+    if (j.contains("error_mm")) row["error_mm"] = j["error_mm"];
+    if (j.contains("confirmed_target_error_mm")) row["target_error_mm"] = j["confirmed_target_error_mm"];
+    for (const Json& s : j["stops"])
+      if (s["while_moving"].get<bool>() && s.contains("latency_ms")) {
+        row["stop_latency_ms"] = s["latency_ms"];
+        break;
+      }
+    rows.push_back(row);
+    bar.Tick();
+  }
+  bar.Done();
+  for (const Json& r : rows) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%-42s ", r["fault"].get<std::string>().c_str());
+    std::cout << buf << (r["pass"].is_null() ? "report" : r["pass"].get<bool>() ? "PASS  " : "FAIL  ") << "  "
+              << r["outcome"].get<std::string>() << (r["why"].get<std::string>().empty() ? "" : " — " + r["why"].get<std::string>())
+              << (r.contains("error_mm") ? " (error " + std::to_string(r["error_mm"].get<double>()) + " mm)" : "") << "\n";
+  }
+  std::cout << passed << "/" << checked << " checked cases end in no motion or a stop with its cause\n";
+  if (!a.json.empty()) {
+    GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, Json{{"checked", checked}, {"passed", passed}, {"seed", a.seed}, {"cases", rows}}));
+    std::cout << "wrote " << a.json << "\n";
+  }
+  return OkStatus();
+}
+
 }  // namespace
 
 void AddBenchScenariosCommand(CLI::App* bench) {
+  {
+    auto* cmd = bench->add_subcommand("faults", "SAFETY.md's fault matrix on the twin and the simulated table: each fault "
+                                                "must end in no motion or a stop with its cause");
+    static FaultBenchArgs f;
+    cmd->add_option("--seed", f.seed, "ok_hold scenario seed")->capture_default_str();
+    cmd->add_option("--only", f.only, "run the cases whose name contains this");
+    cmd->add_option("--json", f.json, "write the results here");
+    cmd->add_option("--out", f.out, "per-case audit logs and summaries")->capture_default_str();
+    cmd->add_option("--models", f.models, "folder with manifest.json and the models")->capture_default_str();
+    cmd->add_option("--threads", f.threads, "backend threads per network")->capture_default_str();
+    cmd->footer("About 30 s per case on 2 cores.\nExample:\n  gpos bench faults --json runs/bench_faults.json\n"
+                "  gpos bench faults --only table");
+    cmd->callback([] {
+      Status s = RunBenchFaults(f);
+      if (!s.ok()) Fail(s);
+    });
+  }
   auto* cmd = bench->add_subcommand("scenarios",
                                     "Seeded twin scenarios through the whole system (pipeline, workflow, gate, simulated table "
                                     "over Modbus): motions, target error at the isocentre, stop latency");

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "apps/gpos/motion_link.h"
+#include "gpos/calib/calibration_file.h"
 #include "gpos/eval/stats.h"
 #include "gpos/io/fault_source.h"
 #include "gpos/io/frame_fingerprint.h"
@@ -147,13 +148,34 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     faulty = w.get();
     src = std::move(w);
   }
+  // The calibration: a file from `gpos calibrate` (checked: checksum on load, residual accepted,
+  // the camera's image size the source's), else the source's own transform (the twin's truth, a
+  // recording's camera file).
+  std::optional<calib::Calibration> cal;
+  Status cal_accepted = OkStatus();
+  if (!a.calib.empty()) {
+    GPOS_ASSIGN_OR_RETURN(calib::Calibration c, calib::LoadCalibration(a.calib));
+    if (c.camera.width_px != src->camera().width_px || c.camera.height_px != src->camera().height_px)
+      return InvalidArgumentError("--calib " + a.calib + ": calibrated for a " + std::to_string(c.camera.width_px) + "x" +
+                                  std::to_string(c.camera.height_px) + " image, the source gives " +
+                                  std::to_string(src->camera().width_px) + "x" + std::to_string(src->camera().height_px));
+    cal_accepted = calib::CheckAccepted(c);
+    if (!cal_accepted.ok()) std::cerr << "warning: " << cal_accepted.message() << ": nothing will move\n";
+    cal = std::move(c);
+  }
   GPOS_ASSIGN_OR_RETURN(std::unique_ptr<pipeline::Pipeline> pipe, pipeline::Pipeline::Create(a.p));
-  GPOS_RETURN_IF_ERROR(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
+  if (cal)
+    GPOS_RETURN_IF_ERROR(pipe->SetCalibration(cal->camera, cal->T_scanner_camera));
+  else
+    GPOS_RETURN_IF_ERROR(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
   std::cerr << "source: " << src->description() << (src->has_depth() ? "" : " (no depth: no targets)") << "\n"
             << "models: " << pipe->models().detector.path << ", " << pipe->models().landmarks.path << ", "
             << pipe->models().pose.path << " (" << pipe->Describe()["backend"].get<std::string>()
             << (a.p.verify_checksums ? ", checksums verified" : ", checksums NOT verified") << ")\n";
-  if (!src->T_scanner_from_camera())
+  if (cal)
+    std::cerr << "calibration: " << a.calib << " (" << cal->date << ", residual " << cal->residual_mm << " mm, "
+              << cal->residual_px << " px, " << cal->views << " views)\n";
+  else if (!src->T_scanner_from_camera())
     std::cerr << "warning: the source has no T_scanner_camera: hands are found but no target is given\n";
   const bool live = a.realtime || IsLiveSpec(a.source);
   sim::SimFrameSource* twin = dynamic_cast<sim::SimFrameSource*>(faulty ? faulty->inner() : src.get());
@@ -222,7 +244,11 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     workflow::AuditHeader h;
     h.software = a.software;
     h.models = pipe->Describe();
-    h.calibration = Json{{"source", src->description()}, {"has_T_scanner_camera", src->T_scanner_from_camera().has_value()}};
+    if (cal)
+      h.calibration = Json{{"file", a.calib}, {"date", cal->date}, {"residual_mm", cal->residual_mm},
+                           {"residual_px", cal->residual_px}, {"views", cal->views}, {"accepted", cal_accepted.ok()}};
+    else
+      h.calibration = Json{{"source", src->description()}, {"has_T_scanner_camera", src->T_scanner_from_camera().has_value()}};
     h.config = a.confirmation.ToJson();
     if (link) h.config["table"] = link->description();
     GPOS_ASSIGN_OR_RETURN(audit, workflow::AuditLog::Open(a.out + "/audit.jsonl", clock->Now(), h));
@@ -231,11 +257,11 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   // The gate's start-up verdicts (SAFETY 9): the models were verified on load (or not), the
   // calibration is the source's own (the twin's truth, a recording's camera file) until --calib.
   control::GateInputs inputs;
-  inputs.calibration_ok = src->T_scanner_from_camera().has_value();
+  inputs.calibration_ok = cal ? cal_accepted.ok() : src->T_scanner_from_camera().has_value();
   inputs.models_ok = a.p.verify_checksums;
   inputs.audit_ok = audit != nullptr;
   std::string inputs_reason;
-  if (!inputs.calibration_ok) inputs_reason += "no calibration; ";
+  if (!inputs.calibration_ok) inputs_reason += cal ? cal_accepted.message() + "; " : std::string("no calibration; ");
   if (!inputs.models_ok) inputs_reason += "model checksums not verified; ";
   if (!inputs.audit_ok) inputs_reason += "no audit log (--out); ";
 
