@@ -41,6 +41,11 @@ void AddRunCommand(CLI::App& app) {
       ->capture_default_str();
   static std::string key_file;
   cmd->add_option("--key-file", key_file, "the table's command MAC key (default: the development key of table-sim)");
+  cmd->add_option("--sound", a.sound_command,
+                  "prompt command per workflow event, e.g. \"espeak-ng '{text}'\" ({text}, {kind}, {reason}; skipped when "
+                  "the program is missing)");
+  cmd->add_option("--light-file", a.light_file, "write the warning light's state (off, pending, warning, moving, stopped, "
+                                                "fault) to this file on every change");
   cmd->add_option("--calib", a.calib, "calibration file (gpos calibrate); default: the source's own transform");
   static std::string enable = "hold";
   cmd->add_option("--enable", enable, "motion enable: hold (keep the OK during the motion) | trigger")->capture_default_str();

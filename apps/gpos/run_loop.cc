@@ -26,6 +26,7 @@
 #include "gpos/pipeline/latest_frame.h"
 #include "gpos/workflow/audit_log.h"
 #include "gpos/workflow/confirmation.h"
+#include "gpos/workflow/events.h"
 #include "gpos/sim/sim_source.h"
 
 namespace gpos::cli {
@@ -239,6 +240,19 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   GPOS_ASSIGN_OR_RETURN(workflow::ConfirmationMachine fsm, workflow::ConfirmationMachine::Create(a.confirmation));
   PrintSink print_sink(a.quiet);
   fsm.AddSink(&print_sink);
+  std::unique_ptr<workflow::CommandSink> sound;
+  if (!a.sound_command.empty()) {
+    workflow::CommandSinkOptions so;
+    for (const char* k : {"pending", "confirmed", "warning", "moving", "done", "cancelled", "stop", "fault"})
+      so.commands[k] = a.sound_command;
+    GPOS_ASSIGN_OR_RETURN(sound, workflow::CommandSink::Create(so));
+    fsm.AddSink(sound.get());
+  }
+  std::unique_ptr<workflow::FileLightHook> light;
+  if (!a.light_file.empty()) {
+    GPOS_ASSIGN_OR_RETURN(light, workflow::FileLightHook::Create(a.light_file));
+    fsm.AddSink(light.get());
+  }
   std::unique_ptr<workflow::AuditLog> audit;
   if (!a.out.empty()) {
     workflow::AuditHeader h;

@@ -62,6 +62,10 @@ struct RunArgs {
   control::TableModelOptions sim_model;  // "sim" only
   std::string software = "gpos run";     // for the audit header
   workflow::CameraHealthOptions camera;  // SAFETY 11
+  // Prompts (events.h): a sound command template run on pending, confirmed, warning, moving,
+  // done, cancelled, stop and fault ("espeak-ng '{text}'"; "" = none), and a light file.
+  std::string sound_command;
+  std::string light_file;
   std::string camera_fault;             // io::ParseFaultSpec form, e.g. "freeze@6" ("" = none)
   // Injected events for fault runs (scenario seconds; < 0 = never).
   double operator_stop_at_s = -1;       // the console's stop
