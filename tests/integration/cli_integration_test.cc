@@ -38,7 +38,8 @@ TEST(CliTest, HelpShowsEveryCommandWithExamples) {
   for (const char* c : {"simulate", "record", "version", "demo", "Examples"}) EXPECT_THAT(r.out, HasSubstr(c));
   for (const char* sub : {"simulate scenario", "simulate dataset", "simulate preview", "record", "demo",
                           "train detector", "train landmarks", "train pose", "train gesture", "eval detector",
-                          "eval hands", "eval benchmark", "export", "bench models", "bench pipeline", "run", "table-sim"}) {
+                          "eval hands", "eval benchmark", "export", "bench models", "bench pipeline", "bench scenarios",
+                          "bench faults", "run", "table-sim", "calibrate", "simulate calibration"}) {
     CliRun h = Gpos(std::string(sub) + " --help");
     EXPECT_EQ(h.code, 0) << sub;
     EXPECT_THAT(h.out, HasSubstr("Example")) << sub;
