@@ -98,7 +98,9 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     std::string spec = "sim:" + p.scenario + "?seed=" + std::to_string(p.seed);
     // A random point of the motion for the probes: 20-80 %.
     const double frac = p.probe.empty() ? 1.0 : 0.2 + 0.6 * ((p.seed * 2654435761u) % 1000) / 1000.0;
-    if (player.ok_hold_s() && (*e == workflow::EnableMode::kHold || !p.probe.empty())) {
+    // Only the runs that must move get a longer hold: a negative scenario keeps its own (ok_short's
+    // 2 s hold must stay short).
+    if (p.kind != "negative" && player.ok_hold_s() && (*e == workflow::EnableMode::kHold || !p.probe.empty())) {
       double hold = MotionHold(player, ra.sim_model, ra.confirmation, p.probe == "enable_lost" ? frac : 1.0);
       char buf[64];
       std::snprintf(buf, sizeof(buf), "&hold=%.1f", hold);
