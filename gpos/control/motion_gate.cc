@@ -56,6 +56,8 @@ Status MotionGateOptions::Validate() const {
   if (!positive(wrong_direction_mm))
     return InvalidArgumentError("gate: wrong_direction_mm must be > 0");
   if (!positive(overshoot_mm)) return InvalidArgumentError("gate: overshoot_mm must be > 0");
+  if (!positive(stall_s) || !positive(stall_progress_mm))
+    return InvalidArgumentError("gate: stall_s and stall_progress_mm must be > 0");
   if (!positive(arrival_tolerance_mm))
     return InvalidArgumentError("gate: arrival_tolerance_mm must be > 0");
   if (!std::isfinite(duration_factor) || duration_factor < 1.0)
@@ -108,6 +110,8 @@ const char* GateStopCauseName(GateStopCause c) {
       return "overshoot";
     case GateStopCause::kTimeout:
       return "timeout";
+    case GateStopCause::kStall:
+      return "stall";
     case GateStopCause::kNotAtTarget:
       return "not_at_target";
     case GateStopCause::kOther:
@@ -319,6 +323,8 @@ Status MotionGate::Start(Timestamp now, const GateRequest& req) {
   }
   expected_ = e;
   best_progress_[0] = best_progress_[1] = 0.0;
+  stall_ref_mm_ = 0.0;
+  stall_ref_t_ = now;
   state_ = GateState::kMoving;
   AddEvent(now, GateEventKind::kCommand, what);
   return OkStatus();
@@ -417,12 +423,23 @@ std::optional<std::pair<GateStopCause, std::string>> MotionGate::CheckMotion(Tim
     }
   }
   const double elapsed = SecondsBetween(e.sent_at, now);
+  const double progress_mm = best_progress_[0] + best_progress_[1];
+  if (progress_mm >= stall_ref_mm_ + options_.stall_progress_mm) {
+    stall_ref_mm_ = progress_mm;
+    stall_ref_t_ = now;
+  }
   const bool there =
       std::fabs(s.position_mm - e.target.position_mm) <= options_.arrival_tolerance_mm &&
       std::fabs(s.height_mm - e.target.height_mm) <= options_.arrival_tolerance_mm;
   if (!there && s.state == TableMotionState::kIdle) {
     return R{GateStopCause::kNotAtTarget,
              Fmt("table idle at (%.3f, %.3f) mm, target (%.3f, %.3f) mm", s.position_mm,
+                 s.height_mm, e.target.position_mm, e.target.height_mm)};
+  }
+  if (!there && SecondsBetween(stall_ref_t_, now) > options_.stall_s) {
+    return R{GateStopCause::kStall,
+             Fmt("no progress for %.3f s (< %.1f mm) at (%.3f, %.3f) mm, target (%.3f, %.3f) mm",
+                 SecondsBetween(stall_ref_t_, now), options_.stall_progress_mm, s.position_mm,
                  s.height_mm, e.target.position_mm, e.target.height_mm)};
   }
   if (!(there && s.AtStandstill()) && elapsed > e.timeout_s) {

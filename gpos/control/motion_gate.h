@@ -59,8 +59,9 @@
 //   reports a slow zone) + speed_tolerance_mm_s (1) on either axis; wrong direction: > 5 mm back
 //   against the expected direction from the furthest point reached, on either axis (an axis not
 //   meant to move may drift at most 5 mm); overshoot: > 5 mm past the target; a table reporting
-//   idle while not at the target (frozen feedback, lost command); duration > 1.5 x expected + 1 s
-//   (stall, frozen feedback). Arrival: within 1 mm on both axes and at standstill -> idle, done.
+//   idle while not at the target (frozen feedback, lost command); no progress (>= 1 mm summed over
+//   the axes) for 1 s away from the target (stall, frozen feedback); duration > 1.5 x expected +
+//   1 s. Arrival: within 1 mm on both axes and at standstill -> idle, done.
 // Expected duration: per axis distance / speed (longitudinal: the part inside the slow zone at the
 //   slow speed), axes in parallel, max of the two; speeds from the table's reported limits (the
 //   gate's own limits where the table reports none).
@@ -110,6 +111,11 @@ struct MotionGateOptions {
   double arrival_tolerance_mm = 1.0;      // both axes, at standstill
   double duration_factor = 1.5;           // timeout = factor x expected + slack
   double duration_slack_s = 1.0;
+  // Stall / frozen feedback: a motion whose summed progress along the expected direction has not
+  // grown by stall_progress_mm for stall_s (away from the target) is stopped at once, long before
+  // the duration timeout of a 30 s motion.
+  double stall_s = 1.0;
+  double stall_progress_mm = 1.0;
   int command_lifetime_ms = 100;          // expiry - issued, in [1, 200]
   uint32_t first_command_id = 1;          // ids / sequences also start above the table's last
 
@@ -153,6 +159,7 @@ enum class GateStopCause {
   kWrongDirection,
   kOvershoot,
   kTimeout,          // longer than duration_factor x expected + slack
+  kStall,            // no progress for stall_s (stall, frozen position feedback)
   kNotAtTarget,      // the table reports idle away from the target
   kOther,
 };
@@ -246,6 +253,8 @@ class MotionGate {
   uint32_t next_sequence_ = 1;
   std::optional<ExpectedMotion> expected_;
   double best_progress_[2] = {0, 0};  // furthest progress (mm) along the expected direction
+  double stall_ref_mm_ = 0;           // summed progress when the stall clock last restarted
+  Timestamp stall_ref_t_;
   std::vector<GateEvent> events_;
   std::optional<TableStatus> last_status_;
 };

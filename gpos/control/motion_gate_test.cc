@@ -188,9 +188,10 @@ TEST_F(MotionGateTest, OutOfTravelIsRefusedNotClamped) {
 }
 
 TEST_F(MotionGateTest, LateralOffsetIsRefused) {
-  ExpectRefused(Request(30.5, 0, -100), StatusCode::kOutOfRange, "target off the table's axis");
-  ExpectRefused(Request(-31, 0, -100), StatusCode::kOutOfRange, "target off the table's axis");
-  GPOS_EXPECT_OK(gate_->Start(now(), Request(-30.0, 0, -100)));
+  // Beyond the table top's half width (250 mm): not on the patient.
+  ExpectRefused(Request(250.5, 0, -100), StatusCode::kOutOfRange, "target off the table's axis");
+  ExpectRefused(Request(-251, 0, -100), StatusCode::kOutOfRange, "target off the table's axis");
+  GPOS_EXPECT_OK(gate_->Start(now(), Request(-250.0, 0, -100)));
 }
 
 TEST_F(MotionGateTest, PreconditionsAreRefusedWithTheirReason) {
@@ -345,9 +346,11 @@ TEST_P(MotionGateFaultTest, DetectedByTickAndStopped) {
                 model_->status().state == TableMotionState::kFault,
             true);
   EXPECT_GE(model_->event_count(TableEventCode::kStopCommand), 1u);
-  if (r.cause == GateStopCause::kTimeout) {
-    // Stopped at the first tick past 1.5 x expected + 1 s.
-    EXPECT_NEAR(SecondsBetween(sent, now()), gate_->expected()->timeout_s, 0.051);
+  if (r.cause == GateStopCause::kStall) {
+    // Stopped at the first tick more than stall_s (1 s) after the last millimetre of progress:
+    // at most 1 s + one 50 ms tick + the braking distance's time after the fault.
+    EXPECT_LE(SecondsBetween(sent, now()), c.inject_after_s + 1.0 + 0.3) << r.detail;
+    EXPECT_THAT(r.detail, HasSubstr("no progress"));
   }
   EXPECT_THAT(gate_->Start(now(), Request(0, 0, -10)),
               StatusIs(StatusCode::kFailedPrecondition, HasSubstr("latched")));
@@ -358,11 +361,11 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         FaultCase{InjectedFault::kWrongDirection, 1.0, -500, {GateStopCause::kWrongDirection}},
         FaultCase{InjectedFault::kOverspeed, 0.2, -800, {GateStopCause::kOverspeed}},
-        FaultCase{InjectedFault::kStall, 1.0, -500, {GateStopCause::kTimeout}},
+        FaultCase{InjectedFault::kStall, 1.0, -500, {GateStopCause::kStall}},
         FaultCase{InjectedFault::kFrozenFeedback,
                   1.0,
                   -500,
-                  {GateStopCause::kTimeout, GateStopCause::kNotAtTarget}},
+                  {GateStopCause::kStall, GateStopCause::kNotAtTarget}},
         FaultCase{InjectedFault::kDrive, 1.0, -500, {GateStopCause::kTableFault}}),
     [](const ::testing::TestParamInfo<FaultCase>& i) {
       return std::string(InjectedFaultName(i.param.fault));
