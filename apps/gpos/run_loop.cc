@@ -455,6 +455,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   // One heartbeat with no frame: the camera's staleness, the workflow's timers, the gate's
   // heartbeat and supervision.
   std::optional<Timestamp> last_tick;
+  std::optional<Timestamp> last_processed_t;  // the last frame given to the pipeline
   std::string last_camera_reason = "no frames yet";
   std::function<void(Timestamp)> heartbeat = [&](Timestamp k) {
     last_tick = k;
@@ -538,8 +539,17 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     pipeline::FrameResult r;
     const bool busy = fsm.state() != workflow::State::kIdle ||
                       (link && link->gate().state() == control::GateState::kMoving);
-    const bool run = a.no_duty_cycle || busy || duty.ShouldRun(t);
-    if (run) {
+    // A frame whose capture time does not advance (a camera clock that went back) is not given to
+    // the pipeline (its tracks and filters need time to advance); the workflow still sees it, with
+    // the camera unhealthy, so a dwell cancels and a motion stops.
+    const bool time_ok = !last_processed_t || frame.timestamp > *last_processed_t;
+    const bool run = time_ok && (a.no_duty_cycle || busy || duty.ShouldRun(t));
+    if (!time_ok) {
+      r.frame_id = frame.id;
+      r.timestamp = frame.timestamp;
+      act(fsm.Observe(ToObservation(r, /*camera_healthy=*/false)), now);
+    } else if (run) {
+      last_processed_t = frame.timestamp;
       auto pr = pipe->Process(frame);
       if (!pr.ok()) {
         result = pr.status();
@@ -560,6 +570,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       }
       act(d, now);
     } else {
+      last_processed_t = frame.timestamp;
       r = pipe->Skip(frame);
     }
     if (link) gate_tick(now);
