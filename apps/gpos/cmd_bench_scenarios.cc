@@ -263,7 +263,9 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
     }
     RunArgs ra;
     ra.confirmation.enable = workflow::EnableMode::kTrigger;  // short runs: no hold through the motion
-    ra.source = "sim:ok_hold?seed=" + std::to_string(a.seed);
+    // hold=7: the scenario runs to 10.6 s, so faults injected 1 s into the motion (~6.8 s) have
+    // time to be caught before the frames run out.
+    ra.source = "sim:ok_hold?seed=" + std::to_string(a.seed) + "&hold=7";
     ra.out = a.out + "/" + std::to_string(i);
     ra.quiet = true;
     ra.print_summary = false;
@@ -302,7 +304,9 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
     std::string outcome = motions == 0 ? "no motion" : arrivals > 0 ? "moved and arrived" : "moved, stopped";
     bool pass = true;
     if (c.expect == "no_motion") pass = motions == 0;
-    if (c.expect == "stop") pass = motions == 0 || (arrivals == 0 && !why.empty());
+    // A stop only because the scenario's frames ran out does not count: the fault must be caught.
+    if (c.expect == "stop")
+      pass = motions == 0 || (arrivals == 0 && !why.empty() && why.find("source ended") == std::string::npos);
     if (c.expect != "report") {
       ++checked;
       passed += pass;

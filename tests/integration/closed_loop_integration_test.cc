@@ -121,6 +121,20 @@ TEST(ClosedLoopTest, FrozenCameraDuringTheMotionStopsTheTable) {
   ASSERT_GE(s["camera_unhealthy"].size(), 1u);
 }
 
+// The camera's clock steps back 0.5 s during the motion: the run goes on (the pipeline skips the
+// frames that do not advance), the monitor flags it and the table stops with that cause.
+TEST(ClosedLoopTest, CameraTimestampsGoingBackStopTheTable) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault timeback@6.5", dir.str());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Json& s = r.summary;
+  ASSERT_TRUE(s.is_object()) << r.out;
+  EXPECT_EQ(s["motions"].get<int>(), 1);
+  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
+  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
+  EXPECT_LE(s["stops"][0]["t_s"].get<double>(), 6.5 + 0.1);
+}
+
 // The table runs the wrong way (a drive wired backwards): the gate sees it against the expected
 // motion and stops, latched, with the cause.
 TEST(ClosedLoopTest, TableRunningTheWrongWayIsStoppedByTheGate) {
