@@ -86,6 +86,7 @@ void AddDemoCommand(CLI::App& app) {
     ra.source = spec;
     ra.out = out;
     ra.quiet = !trace;
+    ra.progress = !trace;
     ra.print_summary = false;
     ra.p.models_dir = models;
     ra.p.threads = threads;

@@ -18,6 +18,7 @@
 
 #include "apps/gpos/motion_link.h"
 #include "gpos/calib/calibration_file.h"
+#include "gpos/core/progress.h"
 #include "gpos/eval/stats.h"
 #include "gpos/io/fault_source.h"
 #include "gpos/io/frame_fingerprint.h"
@@ -472,6 +473,10 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     if (link) gate_tick(k);
   };
 
+  std::unique_ptr<ProgressBar> bar;
+  if (a.progress && src->frame_count())
+    bar = std::make_unique<ProgressBar>("frames", a.limit >= 0 ? std::min<int64_t>(a.limit, *src->frame_count())
+                                                              : *src->frame_count(), "frames");
   while (a.limit < 0 || n < a.limit) {
     auto f = next_frame();
     if (!f.ok()) {
@@ -497,7 +502,10 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
         {frame.id, frame.timestamp, faulty ? faulty->last_depth_capture() : std::nullopt, now, io::FrameFingerprint(frame)});
     const bool camera_healthy = verdict.healthy;
     camera_why = verdict.reason;
-    if (!camera_healthy && verdict.reason != last_camera_reason) {
+    // A new spell when the camera turns unhealthy or the kind of fault changes (the first word of
+    // the reason: "starting", "stale", "frozen", "rate", ...), not on every changing number.
+    auto kind_of = [](const std::string& r) { return r.substr(0, r.find_first_of(" :")); };
+    if (!camera_healthy && (last_camera_reason.empty() || kind_of(verdict.reason) != kind_of(last_camera_reason))) {
       camera_events.push_back(Json{{"t_s", now.seconds()}, {"frame", frame.id}, {"reason", verdict.reason}});
       if (audit) audit->Append("camera", now, Json{{"healthy", false}, {"reason", verdict.reason}}).IgnoreError();
     } else if (camera_healthy && !last_camera_reason.empty() && audit) {
@@ -576,6 +584,11 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     if (link) gate_tick(now);
     last_tick = now;
     ++n;
+    if (bar) {
+      bar->SetSuffix(std::string("workflow ") + fsm.state_name() +
+                     (link ? std::string(", gate ") + control::GateStateName(link->gate().state()) : std::string()));
+      bar->Tick();
+    }
     const pipeline::HandResult* best = r.best_hand >= 0 ? &r.hands[r.best_hand] : nullptr;
     if (best && best->ok) {
       ++ok_frames;
@@ -627,6 +640,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       send_stop(now, control::GateStopCause::kCameraUnhealthy, "the source ended", now);
     drain_gate();
   }
+  if (bar) bar->Done();
   stop = true;
   slot.Close();
   if (capture.joinable()) capture.join();

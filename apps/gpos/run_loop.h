@@ -47,6 +47,7 @@ struct RunArgs {
   bool no_duty_cycle = false;
   bool quiet = false;          // no per-frame lines
   bool print_summary = true;   // the summary line on stderr at the end
+  bool progress = false;       // a progress bar over the source's frames (when it knows their count)
   double fps = 30.0;  // annotated video
   bool write_video = true;    // with --out: annotated.avi
   bool write_results = true;  // with --out: results.jsonl and keyframe.png
