@@ -111,7 +111,10 @@ double WallMs(std::chrono::steady_clock::time_point a, std::chrono::steady_clock
 control::GateStopCause CauseOfWorkflowStop(const std::string& reason) {
   if (reason == "operator stop") return control::GateStopCause::kOperatorStop;
   if (reason == "enable lost") return control::GateStopCause::kEnableLost;
-  if (reason.rfind("camera", 0) == 0) return control::GateStopCause::kCameraUnhealthy;
+  // The camera's own faults (rule 11), as the workflow words them: "camera unhealthy", "camera
+  // stale", "timestamp not increasing", "frame id not increasing".
+  if (reason.rfind("camera", 0) == 0 || reason.find("not increasing") != std::string::npos)
+    return control::GateStopCause::kCameraUnhealthy;
   return control::GateStopCause::kOther;
 }
 
