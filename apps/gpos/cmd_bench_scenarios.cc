@@ -40,20 +40,18 @@ struct ScenarioBenchArgs {
   int threads = 2;
 };
 
-double MotionHold(const sim::ScenarioPlayer& p, const control::TableModelOptions& m,
-                  const workflow::ConfirmationOptions& c, double fraction) {
-  if (!p.target_scanner_mm()) return 0;
-  const Vec3d t = *p.target_scanner_mm();
-  const double from = p.initial_table().position_mm, to = from - t.z();
-  const double face = p.base_spec().room.gantry_face_z_m * 1e3;
-  const double lo = std::min(from, to), hi = std::max(from, to);
-  const double slow = std::max(0.0, std::min(hi, face + m.slow_zone_mm) - std::max(lo, face - m.slow_zone_mm));
-  const double longitudinal_s = slow / m.slow_zone_speed_mm_s + (hi - lo - slow) / m.speed_limit_mm_s;
-  const double vertical_s = std::fabs(t.y()) / m.height_speed_limit_mm_s;
-  // From the start of the hold: the dwell, the warning, ~0.5 s of confirmation latency, then the
-  // motion (fraction of it; 1 + 3 s margin for a full motion).
-  const double motion = std::max(longitudinal_s, vertical_s);
-  return c.hold_s + c.warning_s + 0.5 + (fraction >= 1 ? motion + 3.0 : fraction * motion);
+// A quiet run on the simulated table that keeps only the audit log and the summary.
+void ForBenchRun(RunArgs* ra, const std::string& out, const std::string& models, int threads,
+                 const std::string& software) {
+  ra->out = out;
+  ra->quiet = true;
+  ra->print_summary = false;
+  ra->write_video = false;
+  ra->write_results = false;
+  ra->p.models_dir = models;
+  ra->p.threads = threads;
+  ra->table = "sim";
+  ra->software = software;
 }
 
 Json Percentiles(std::vector<double> v) {
@@ -101,25 +99,18 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     // Only the runs that must move get a longer hold: a negative scenario keeps its own (ok_short's
     // 2 s hold must stay short).
     if (p.kind != "negative" && player.ok_hold_s() && (*e == workflow::EnableMode::kHold || !p.probe.empty())) {
-      double hold = MotionHold(player, ra.sim_model, ra.confirmation, p.probe == "enable_lost" ? frac : 1.0);
+      double hold = HoldForMotion(player, ra.sim_model, ra.confirmation, p.probe == "enable_lost" ? frac : 1.0);
       char buf[64];
       std::snprintf(buf, sizeof(buf), "&hold=%.1f", hold);
       spec += buf;
     }
     if (p.probe == "operator_stop") {
       const double start = player.ok_hold_s()->first;
-      ra.operator_stop_at_s = start + MotionHold(player, ra.sim_model, ra.confirmation, frac);
+      ra.operator_stop_at_s = start + HoldForMotion(player, ra.sim_model, ra.confirmation, frac);
     }
     ra.source = spec;
-    ra.out = a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(p.seed);
-    ra.quiet = true;
-    ra.print_summary = false;
-    ra.write_video = false;
-    ra.write_results = false;
-    ra.p.models_dir = a.models;
-    ra.p.threads = a.threads;
-    ra.table = "sim";
-    ra.software = "gpos bench scenarios";
+    ForBenchRun(&ra, a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(p.seed), a.models,
+                a.threads, "gpos bench scenarios");
     GPOS_ASSIGN_OR_RETURN(Json j, RunPipelineOnSource(ra));
     const int motions = j["motions"].get<int>();
     Json run = {{"kind", p.kind}, {"scenario", p.scenario}, {"seed", p.seed}, {"source", spec},
@@ -266,15 +257,7 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
     // hold=7: the scenario runs to 10.6 s, so faults injected 1 s into the motion (~6.8 s) have
     // time to be caught before the frames run out.
     ra.source = "sim:ok_hold?seed=" + std::to_string(a.seed) + "&hold=7";
-    ra.out = a.out + "/" + std::to_string(i);
-    ra.quiet = true;
-    ra.print_summary = false;
-    ra.write_video = false;
-    ra.write_results = false;
-    ra.p.models_dir = a.models;
-    ra.p.threads = a.threads;
-    ra.table = "sim";
-    ra.software = "gpos bench faults";
+    ForBenchRun(&ra, a.out + "/" + std::to_string(i), a.models, a.threads, "gpos bench faults");
     // The case's options, parsed like gpos run's.
     std::istringstream in(c.args);
     for (std::string k, v; in >> k;) {

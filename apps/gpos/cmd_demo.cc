@@ -20,26 +20,6 @@
 
 namespace gpos::cli {
 
-namespace {
-
-// The hold that covers dwell + warning + the motion that brings the scenario's truth target to
-// the isocentre (per axis: the part of the longitudinal travel inside the slow zone at the slow
-// speed, the rest at full speed; vertical at its speed; axes in parallel) + 3 s for acceleration
-// and the confirmation's own latency.
-double HoldForMotion(const sim::ScenarioPlayer& p, const control::TableModelOptions& m,
-                     const workflow::ConfirmationOptions& c) {
-  if (!p.target_scanner_mm()) return 0;
-  const Vec3d t = *p.target_scanner_mm();
-  const double from = p.initial_table().position_mm, to = from - t.z();
-  const double lo = std::min(from, to), hi = std::max(from, to);
-  const double slow = std::max(0.0, std::min(hi, m.bore_face_mm + m.slow_zone_mm) - std::max(lo, m.bore_face_mm - m.slow_zone_mm));
-  const double longitudinal_s = slow / m.slow_zone_speed_mm_s + (hi - lo - slow) / m.speed_limit_mm_s;
-  const double vertical_s = std::fabs(t.y()) / m.height_speed_limit_mm_s;
-  return c.hold_s + c.warning_s + std::max(longitudinal_s, vertical_s) + 3.0;
-}
-
-}  // namespace
-
 void AddDemoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "demo", "Demo: a digital-twin scenario end to end — pipeline, confirmation, motion gate, simulated table over Modbus TCP");

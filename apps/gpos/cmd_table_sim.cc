@@ -30,15 +30,6 @@ struct TableSimArgs {
   double status_hz = 2.0;
 };
 
-StatusOr<control::InjectedFault> ParseFault(const std::string& s) {
-  for (control::InjectedFault f : {control::InjectedFault::kStall, control::InjectedFault::kWrongDirection,
-                                   control::InjectedFault::kOverspeed, control::InjectedFault::kFrozenFeedback,
-                                   control::InjectedFault::kDrive})
-    if (s == control::InjectedFaultName(f)) return f;
-  return InvalidArgumentError("--fault: '" + s +
-                              "' is not one of stall, wrong_direction, overspeed, frozen_feedback, drive");
-}
-
 Status RunTableSim(TableSimArgs a) {
   if (!a.key_file.empty()) {
     GPOS_ASSIGN_OR_RETURN(a.key, ReadKeyFile(a.key_file));
@@ -48,7 +39,7 @@ Status RunTableSim(TableSimArgs a) {
                                 std::to_string(a.key.size()));
   std::optional<control::InjectedFault> fault;
   if (!a.fault.empty()) {
-    GPOS_ASSIGN_OR_RETURN(control::InjectedFault f, ParseFault(a.fault));
+    GPOS_ASSIGN_OR_RETURN(control::InjectedFault f, control::ParseInjectedFault(a.fault, "--fault"));
     fault = f;
   }
   if (!(a.status_hz >= 0) || !(a.duration_s >= 0) || !(a.fault_at_s >= 0))

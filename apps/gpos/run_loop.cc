@@ -118,15 +118,6 @@ control::GateStopCause CauseOfWorkflowStop(const std::string& reason) {
   return control::GateStopCause::kOther;
 }
 
-StatusOr<control::InjectedFault> ParseTableFault(const std::string& s) {
-  for (control::InjectedFault f : {control::InjectedFault::kStall, control::InjectedFault::kWrongDirection,
-                                   control::InjectedFault::kOverspeed, control::InjectedFault::kFrozenFeedback,
-                                   control::InjectedFault::kDrive})
-    if (s == control::InjectedFaultName(f)) return f;
-  return InvalidArgumentError("--table-fault: '" + s +
-                              "' is not one of stall, wrong_direction, overspeed, frozen_feedback, drive");
-}
-
 std::optional<Vec3d> TruthVec(const std::optional<Json>& t, const char* key) {
   if (!t || !t->contains(key) || !(*t)[key].is_array() || (*t)[key].size() != 3) return std::nullopt;
   const Json& v = (*t)[key];
@@ -136,6 +127,23 @@ std::optional<Vec3d> TruthVec(const std::optional<Json>& t, const char* key) {
 Json Vec3ToJson(const Vec3d& v) { return Json{v.x(), v.y(), v.z()}; }
 
 }  // namespace
+
+double HoldForMotion(const sim::ScenarioPlayer& p, const control::TableModelOptions& m,
+                     const workflow::ConfirmationOptions& c, double fraction) {
+  if (!p.target_scanner_mm()) return 0;
+  const Vec3d t = *p.target_scanner_mm();
+  const double from = p.initial_table().position_mm, to = from - t.z();
+  const double face = p.base_spec().room.gantry_face_z_m * 1e3;
+  const double lo = std::min(from, to), hi = std::max(from, to);
+  const double slow = std::max(0.0, std::min(hi, face + m.slow_zone_mm) - std::max(lo, face - m.slow_zone_mm));
+  const double longitudinal_s = slow / m.slow_zone_speed_mm_s + (hi - lo - slow) / m.speed_limit_mm_s;
+  const double vertical_s = std::fabs(t.y()) / m.height_speed_limit_mm_s;
+  // From the start of the hold: the dwell, the warning, ~0.5 s of confirmation latency, then the
+  // motion (fraction of it; 1 + 3 s margin for a full motion).
+  const double motion = std::max(longitudinal_s, vertical_s);
+  return c.hold_s + c.warning_s + 0.5 + (fraction >= 1 ? motion + 3.0 : fraction * motion);
+}
+
 
 StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   if (!a.table.empty()) {  // a bad --table fails before anything slow starts
@@ -214,7 +222,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   std::unique_ptr<MotionLink> link;
   std::optional<control::InjectedFault> table_fault;
   if (!a.table_fault.empty()) {
-    GPOS_ASSIGN_OR_RETURN(control::InjectedFault f, ParseTableFault(a.table_fault));
+    GPOS_ASSIGN_OR_RETURN(control::InjectedFault f, control::ParseInjectedFault(a.table_fault, "--table-fault"));
     table_fault = f;
   }
   if (!a.table.empty()) {

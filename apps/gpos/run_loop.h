@@ -33,6 +33,7 @@
 #include "gpos/control/motion_gate.h"
 #include "gpos/control/table_model.h"
 #include "gpos/pipeline/pipeline.h"
+#include "gpos/sim/scenario.h"
 #include "gpos/workflow/camera_health.h"
 #include "gpos/workflow/confirmation.h"
 #include "gpos/workflow/duty_cycle.h"
@@ -75,6 +76,13 @@ struct RunArgs {
   double manual_input_after_s = -1;     // "sim": a hand on the table's manual controls
   bool reset_after_stop = false;        // a deliberate reset 2 s after any stop (tests SAFETY 17)
 };
+
+// The OK hold (s) a hold-to-run twin scenario needs so that the technician keeps the enable through
+// `fraction` of the motion that brings its truth target to the isocentre (1 = the whole motion,
+// plus 3 s of margin): the dwell, the warning, ~0.5 s of confirmation latency, then the motion at
+// the table's speeds (the slow zone around the twin's own gantry face). 0 without a target.
+double HoldForMotion(const sim::ScenarioPlayer& p, const control::TableModelOptions& m,
+                     const workflow::ConfirmationOptions& c, double fraction = 1.0);
 
 // Runs until the source ends (or --limit); the summary is returned and, with an output folder,
 // written there.

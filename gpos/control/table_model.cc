@@ -138,6 +138,14 @@ const char* InjectedFaultName(InjectedFault f) {
   return "unknown";
 }
 
+StatusOr<InjectedFault> ParseInjectedFault(const std::string& s, const std::string& what) {
+  for (InjectedFault f : {InjectedFault::kStall, InjectedFault::kWrongDirection, InjectedFault::kOverspeed,
+                          InjectedFault::kFrozenFeedback, InjectedFault::kDrive})
+    if (s == InjectedFaultName(f)) return f;
+  return InvalidArgumentError(what + ": '" + s +
+                              "' is not one of stall, wrong_direction, overspeed, frozen_feedback, drive");
+}
+
 const char* TableEventCodeName(TableEventCode c) {
   switch (c) {
     case TableEventCode::kStartup:

@@ -108,6 +108,9 @@ enum class InjectedFault {
   kDrive,
 };
 const char* InjectedFaultName(InjectedFault f);  // "none" | "stall" | "wrong_direction" | ...
+// The inverse for the injectable faults (not "none"); kInvalidArgument naming `what` (the option)
+// and listing the valid names otherwise.
+StatusOr<InjectedFault> ParseInjectedFault(const std::string& s, const std::string& what);
 
 enum class TableEventCode : uint16_t {
   kStartup = 0,
