@@ -25,7 +25,7 @@ namespace gpos::cli {
 namespace {
 
 struct EvalArgs {
-  std::string data, model, json, sha256, draw_dir;
+  std::string data, model, json, sha256, draw_dir, crop_errors;
   int draw = 8;
   float score_threshold = 0.3f;
   int threads = 1, batch = 8, limit = -1;
@@ -93,6 +93,12 @@ Status RunEvalDetector(const EvalArgs& a) {
   j["seconds"] = secs;
   std::cout << j.dump(2) << "\n";
   if (!a.json.empty()) GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, j));
+  if (!a.crop_errors.empty()) {
+    if (m.crop_errors.empty())
+      return FailedPreconditionError("eval detector: no detected hand with a true angle: nothing for " + a.crop_errors);
+    GPOS_RETURN_IF_ERROR(train::WriteCropGeometryErrors(a.crop_errors, m.crop_errors));
+    std::cerr << "wrote " << a.crop_errors << ": " << m.crop_errors.size() << " crop errors\n";
+  }
   return OkStatus();
 }
 
@@ -138,10 +144,16 @@ void AddEvalCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--draw", a.draw, "how many images to draw with --draw-dir")->capture_default_str();
   cmd->add_option("--limit", a.limit, "evaluate only the first N images (-1: all)")->capture_default_str();
+  cmd->add_option("--crop-errors", a.crop_errors,
+                  "write, per detected hand, how its crop differs from the true box's crop (JSON lines: angle_deg, "
+                  "scale, shift, iou): `gpos train landmarks|pose|gesture --crop-errors` and `gpos eval hands "
+                  "--crop-errors` replay them")
+      ->capture_default_str();
   cmd->footer(
-      "Example:\n"
+      "Examples:\n"
       "  gpos eval detector --data data/det_heldout_dark --model models/detector-1a2b3c4d_20261213.pt "
-      "--json runs/eval_dark.json");
+      "--json runs/eval_dark.json\n"
+      "  gpos eval detector --data data/det_errors --model models/detector.onnx --crop-errors runs/crop_errors.jsonl");
   cmd->callback([] {
     if (a.batch <= 0) return Fail(InvalidArgumentError("--batch must be > 0"));
     Status s = RunEvalDetector(a);
@@ -168,10 +180,16 @@ void AddEvalCommand(CLI::App& app) {
       ->capture_default_str();
   hc->add_option("--draw-count", h.draw_count, "crops on the contact sheet")->capture_default_str();
   hc->add_flag("--quiet", h.quiet, "no progress bars");
+  hc->add_option("--crop-errors", h.crop_errors,
+                 "place each crop as the detector would: apply one of these measured errors (`gpos eval detector "
+                 "--crop-errors`) to it ('' = true-box crops)")
+      ->capture_default_str();
+  hc->add_option("--crop-error-seed", h.crop_error_seed, "which error each crop gets")->capture_default_str();
   hc->footer(
       "Examples:\n"
       "  gpos eval hands --data data/hands_held_dark --models models --json runs/eval_hands_dark.json\n"
-      "  gpos eval hands --data data/hands_held_gloves --models models --draw docs/images/hands_gloves.png");
+      "  gpos eval hands --data data/hands_held_gloves --models models --draw docs/images/hands_gloves.png\n"
+      "  gpos eval hands --data data/hands_held_dim --models models --crop-errors runs/crop_errors_held.jsonl");
   auto* bc = ev->add_subcommand("benchmark", "The paper's Table 1 metrics of the whole runtime pipeline on a benchmark "
                                              "folder: Det, TP, TN, RMSE px, AUC, FPS, target error in scanner mm");
   static BenchmarkArgs b;

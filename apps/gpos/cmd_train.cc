@@ -72,6 +72,10 @@ void AddHandTrainCommand(CLI::App* train, train::HandModel model, const std::str
       ->capture_default_str();
   cmd->add_option("--shift-jitter", a.shift_jitter_frac, "crop shift ~ U(-J, J) x crop side")->capture_default_str();
   cmd->add_option("--glove-prob", a.glove_prob, "share of crops gloved")->capture_default_str();
+  cmd->add_option("--crop-errors", o.crop_errors,
+                  "detector crop errors (`gpos eval detector --crop-errors`): each rotated crop also gets one, "
+                  "drawn at random, on top of the uniform rotation / scale / shift")
+      ->capture_default_str();
   cmd->footer(footer);
   cmd->callback([&o, model] {
     auto r = train::TrainHands(o);

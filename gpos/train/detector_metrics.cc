@@ -80,6 +80,20 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
         }
       }
       if (best < 0) {
+        // A loose overlap with a hand no other detection took: the runtime crops it all the same.
+        int loose = -1;
+        double loose_iou = options.crop_error_min_iou;
+        for (int g : gt_hands) {
+          if (taken[g] || !objs[g].angle_deg) continue;
+          const double iou = IoU(d.box, objs[g].box);
+          if (iou >= loose_iou) {
+            loose_iou = iou;
+            loose = g;
+          }
+        }
+        if (loose >= 0)
+          m.crop_errors.push_back(MeasureCropGeometryError(objs[loose].box, *objs[loose].angle_deg, d.box,
+                                                           d.angle_deg, options.crop_scale));
         // A detection of a hidden (ignored) hand is neither a match nor counted against the model.
         for (int g : ignored_hands)
           if (IoU(d.box, objs[g].box) >= options.match_iou) {
@@ -97,7 +111,10 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
         size_err.push_back((d.box.width() + d.box.height() - gb.width() - gb.height()) / (2 * gs));
       }
       const data::DetObject& g = objs[best];
-      if (g.angle_deg) angle_err.push_back(AngleDiffDeg(d.angle_deg, *g.angle_deg));
+      if (g.angle_deg) {
+        angle_err.push_back(AngleDiffDeg(d.angle_deg, *g.angle_deg));
+        m.crop_errors.push_back(MeasureCropGeometryError(g.box, *g.angle_deg, d.box, d.angle_deg, options.crop_scale));
+      }
       if (d.is_patient == g.is_patient) ++patient_ok;
       else if (g.is_patient) ++m.patient_as_technician;  // unsafe direction: a patient hand kept
       else ++m.technician_as_patient;                     // safe direction: a technician hand dropped

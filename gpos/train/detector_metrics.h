@@ -21,12 +21,15 @@
 #include "gpos/core/status.h"
 #include "gpos/data/samples.h"
 #include "gpos/stages/detector/postprocess.h"
+#include "gpos/train/hand_augment.h"
 
 namespace gpos::train {
 
 struct DetectorMetricsOptions {
   float score_threshold = 0.3f;  // operating point for the matched-hand metrics and det_rate
   double match_iou = 0.5;
+  double crop_error_min_iou = 0.3;  // see DetectorMetrics::crop_errors
+  double crop_scale = 1.4;          // hands::kCropScale, the runtime's crop
 };
 
 struct DetectorMetrics {
@@ -43,6 +46,10 @@ struct DetectorMetrics {
   // technician's (unsafe: it would be eligible to move the table) and the reverse (safe: a
   // technician's gesture is ignored).
   int patient_as_technician = 0, technician_as_patient = 0;
+  // Per detected hand with a true angle: how its crop differs from the true box's crop
+  // (hand_augment.h), for matched hands and for detections overlapping an unmatched hand by
+  // crop_error_min_iou..match_iou (the runtime crops those too). Not in ToJson (one per hand).
+  std::vector<CropGeometryError> crop_errors;
   // The seven keys of the issue, plus "counts" and body/bed AP under "extra".
   Json ToJson() const;
 };

@@ -97,6 +97,32 @@ TEST(DetectorMetricsTest, HiddenHandsAreIgnoreRegions) {
   EXPECT_EQ(m->detected_hands, 1);
 }
 
+TEST(DetectorMetricsTest, RecordsEachDetectedHandsCropErrorLooseOverlapsIncluded) {
+  auto s = Scene();
+  auto d = Perfect(s);
+  auto m = EvaluateDetector({s}, {d});
+  ASSERT_TRUE(m.ok());
+  ASSERT_EQ(m->crop_errors.size(), 1u);  // the one hand, exact: no error
+  EXPECT_NEAR(m->crop_errors[0].angle_deg, 0, 1e-9);
+  EXPECT_NEAR(m->crop_errors[0].scale, 1, 1e-9);
+  EXPECT_NEAR(m->crop_errors[0].iou, 1, 1e-9);
+  // 25 deg off and shifted by 16 px on a 40 px hand: IoU 0.43, not a match, but the runtime would
+  // crop it, so its error is recorded.
+  d[3].angle_deg = 35;
+  d[3].box = Box2d{296, 260, 336, 300};
+  m = EvaluateDetector({s}, {d});
+  ASSERT_TRUE(m.ok());
+  EXPECT_EQ(m->matched_hands, 0);
+  ASSERT_EQ(m->crop_errors.size(), 1u);
+  EXPECT_NEAR(std::abs(m->crop_errors[0].angle_deg), 25, 1e-6);
+  EXPECT_NEAR(m->crop_errors[0].iou, IoU(d[3].box, s.objects[3].box), 1e-12);
+  // Beyond crop_error_min_iou: nothing.
+  d[3].box = Box2d{310, 260, 350, 300};
+  m = EvaluateDetector({s}, {d});
+  ASSERT_TRUE(m.ok());
+  EXPECT_TRUE(m->crop_errors.empty());
+}
+
 TEST(DetectorMetricsTest, MismatchedInputsAreRefused) {
   EXPECT_FALSE(EvaluateDetector({Scene()}, {}).ok());
   EXPECT_FALSE(EvaluateDetector({}, {}).ok());

@@ -3,8 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+
+#include "gpos/core/frame.h"
 
 namespace gpos::train {
 namespace {
@@ -51,6 +54,70 @@ std::optional<Box2d> KeypointPromptBox(const HandCrop& crop, double margin_frac)
 }
 
 }  // namespace
+
+Json CropGeometryErrorToJson(const CropGeometryError& e) {
+  return Json{{"angle_deg", e.angle_deg}, {"scale", e.scale}, {"shift", {e.shift_x, e.shift_y}}, {"iou", e.iou}};
+}
+
+StatusOr<CropGeometryError> CropGeometryErrorFromJson(const Json& j) {
+  if (!j.is_object() || !j.contains("angle_deg") || !j.contains("scale") || !j.contains("shift") ||
+      !j["angle_deg"].is_number() || !j["scale"].is_number() || !j["shift"].is_array() || j["shift"].size() != 2 ||
+      !j["shift"][0].is_number() || !j["shift"][1].is_number())
+    return InvalidArgumentError("crop error: expected {\"angle_deg\": number, \"scale\": number, \"shift\": [x, y]}");
+  CropGeometryError e;
+  e.angle_deg = j["angle_deg"].get<double>();
+  e.scale = j["scale"].get<double>();
+  e.shift_x = j["shift"][0].get<double>();
+  e.shift_y = j["shift"][1].get<double>();
+  if (j.contains("iou") && j["iou"].is_number()) e.iou = j["iou"].get<double>();
+  if (!(std::abs(e.angle_deg) <= 180)) return InvalidArgumentError("crop error: angle_deg " + Num(e.angle_deg) + " outside [-180, 180]");
+  if (!(e.scale >= 0.2 && e.scale <= 5)) return InvalidArgumentError("crop error: scale " + Num(e.scale) + " outside [0.2, 5]");
+  if (!(std::abs(e.shift_x) <= 1 && std::abs(e.shift_y) <= 1))
+    return InvalidArgumentError("crop error: shift (" + Num(e.shift_x) + ", " + Num(e.shift_y) + ") outside [-1, 1] crop sides");
+  return e;
+}
+
+StatusOr<std::vector<CropGeometryError>> LoadCropGeometryErrors(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return NotFoundError(path + ": cannot open the crop-error file");
+  std::vector<CropGeometryError> out;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    Json j = Json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (j.is_discarded()) return InvalidArgumentError(path + ":" + std::to_string(n) + ": not JSON");
+    StatusOr<CropGeometryError> e = CropGeometryErrorFromJson(j);
+    if (!e.ok()) return InvalidArgumentError(path + ":" + std::to_string(n) + ": " + e.status().message());
+    out.push_back(*e);
+  }
+  if (out.empty()) return InvalidArgumentError(path + ": no crop errors (write it with `gpos eval detector --crop-errors`)");
+  return out;
+}
+
+Status WriteCropGeometryErrors(const std::string& path, const std::vector<CropGeometryError>& errors) {
+  std::string text;
+  for (const CropGeometryError& e : errors) text += CropGeometryErrorToJson(e).dump() + "\n";
+  return WriteTextFileAtomic(path, text);
+}
+
+CropGeometryError MeasureCropGeometryError(const Box2d& true_box, double true_angle_deg, const Box2d& box,
+                                           double angle_deg, double crop_scale) {
+  // M = A_det * A_true^-1 maps the true crop to the detector's (a similarity: both are).
+  constexpr int kSide = 1000;
+  const cv::Matx23d At = AlignedCropAffine(true_box, true_angle_deg, kSide, crop_scale);
+  const cv::Matx23d Ad = AlignedCropAffine(box, angle_deg, kSide, crop_scale);
+  const cv::Matx33d T(At(0, 0), At(0, 1), At(0, 2), At(1, 0), At(1, 1), At(1, 2), 0, 0, 1);
+  const cv::Matx33d D(Ad(0, 0), Ad(0, 1), Ad(0, 2), Ad(1, 0), Ad(1, 1), Ad(1, 2), 0, 0, 1);
+  const cv::Matx33d M = D * T.inv();
+  CropGeometryError e;
+  e.scale = std::sqrt(std::abs(M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0)));
+  e.angle_deg = std::atan2(M(1, 0), M(0, 0)) * 180.0 / M_PI;
+  const double c = 0.5 * kSide;
+  e.shift_x = (M(0, 0) * c + M(0, 1) * c + M(0, 2) - c) / kSide;
+  e.shift_y = (M(1, 0) * c + M(1, 1) * c + M(1, 2) - c) / kSide;
+  e.iou = IoU(true_box, box);
+  return e;
+}
 
 Status HandAugmentOptions::Validate() const {
   GPOS_RETURN_IF_ERROR(CheckRange("low_res_low_light_prob", low_res_low_light_prob, 0, 1));
@@ -267,6 +334,13 @@ StatusOr<HandAugmentRecord> AugmentHandCrop(HandCrop& crop, const HandAugmentOpt
     const double sx = o.shift_jitter_frac * (2 * u(geo_rng) - 1),
                  sy = o.shift_jitter_frac * (2 * u(geo_rng) - 1);
     r.shift_px = Vec2d(sx * crop.image.cols, sy * crop.image.rows);
+    if (!o.crop_errors.empty()) {  // drawn only here, so runs without errors keep their draws
+      const CropGeometryError& e =
+          o.crop_errors[std::uniform_int_distribution<size_t>(0, o.crop_errors.size() - 1)(geo_rng)];
+      r.angle_deg += e.angle_deg;
+      r.scale *= e.scale;
+      r.shift_px += Vec2d(e.shift_x * crop.image.cols, e.shift_y * crop.image.rows);
+    }
     r.affine = CropRotationAffine(crop.image.size(), r.angle_deg, r.scale, r.shift_px);
     GPOS_RETURN_IF_ERROR(WarpHandCrop(crop, r.affine));
     r.rotated = true;

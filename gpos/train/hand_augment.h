@@ -51,10 +51,35 @@
 
 #include "gpos/core/geometry.h"
 #include "gpos/core/hand.h"
+#include "gpos/core/json.h"
 #include "gpos/core/status.h"
 #include "gpos/data/samples.h"
 
 namespace gpos::train {
+
+// How a detector's crop differs from the crop of the true box and angle, in the form of the
+// rotation augmentation: p_det = c + shift + scale * R(angle) (p_true - c), c the crop centre,
+// shift in crop sides. Measured per detected hand by EvaluateDetector (detector_metrics.h,
+// `gpos eval detector --crop-errors FILE`) and replayed by HandAugmentOptions::crop_errors, so the
+// hand models train on crops placed as the runtime's detector places them (angle errors with
+// their heavy tail, box offsets and sizes) instead of a uniform guess.
+struct CropGeometryError {
+  double angle_deg = 0;  // clockwise positive, as the rotation augmentation
+  double scale = 1;      // > 1: the detector's crop shows the hand larger (its box is smaller)
+  double shift_x = 0, shift_y = 0;  // crop sides
+  double iou = 0;        // of the detection with the true box (information only)
+};
+// The JSON-lines form, one error per line: {"angle_deg": a, "scale": s, "shift": [x, y], "iou": i}.
+Json CropGeometryErrorToJson(const CropGeometryError& e);
+StatusOr<CropGeometryError> CropGeometryErrorFromJson(const Json& j);
+// Reads a file written by WriteCropGeometryErrors; errors name the file and line. Empty files and
+// values out of range (|angle| > 180, scale outside [0.2, 5], |shift| > 1) are refused.
+StatusOr<std::vector<CropGeometryError>> LoadCropGeometryErrors(const std::string& path);
+Status WriteCropGeometryErrors(const std::string& path, const std::vector<CropGeometryError>& errors);
+// The error of a crop from (box, angle) against the crop of the true (box, angle), crop_scale as
+// AlignedCropAffine. Independent of the crop's pixel size.
+CropGeometryError MeasureCropGeometryError(const Box2d& true_box, double true_angle_deg, const Box2d& box,
+                                           double angle_deg, double crop_scale);
 
 // One aligned hand crop with its labels.
 struct HandCrop {
@@ -80,6 +105,10 @@ struct HandAugmentOptions {
   double rotation_max_deg = 5.0;   // widen to cover the detector's angle errors
   double scale_jitter = 0.0;       // zoom ~ U(1 - scale_jitter, 1 + scale_jitter), in [0, 0.5]
   double shift_jitter_frac = 0.0;  // shift ~ U(-f, f) * crop size per axis, in [0, 0.5]
+  // Measured detector crop errors (see CropGeometryError). When not empty, each rotated crop also
+  // gets one of them, drawn uniformly: angle and shift add to the uniform draws above, scales
+  // multiply. Empty: the uniform draws alone.
+  std::vector<CropGeometryError> crop_errors;
 
   // (c) Gloves.
   bool gloves = true;

@@ -8,8 +8,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <opencv2/imgproc.hpp>
 
+#include "gpos/core/frame.h"
 #include "gpos/testing/status_matchers.h"
 
 namespace gpos::train {
@@ -356,6 +359,85 @@ TEST(HandAugmentTest, NeverWritesIntoTheCallersBuffers) {
   EXPECT_TRUE(Identical(base.image, pristine));
   EXPECT_TRUE(Identical(base.mask, pristine_mask));
   EXPECT_FALSE(Identical(c.image, pristine));
+}
+
+// The measured error, replayed on the true crop, gives the detector's crop: for frame points p,
+// A_det(p) = c + shift + scale * R(angle) (A_true(p) - c), exactly the rotation augmentation's affine.
+TEST(CropGeometryErrorTest, ReplayedOnTheTrueCropGivesTheDetectorsCrop) {
+  const Box2d truth{300, 200, 340, 246};
+  const double truth_angle = -30;
+  const Box2d det{305, 196, 349, 244};
+  const double det_angle = -12;
+  const CropGeometryError e = MeasureCropGeometryError(truth, truth_angle, det, det_angle, 1.4);
+  EXPECT_NEAR(e.iou, IoU(truth, det), 1e-12);
+  const cv::Matx23d At = AlignedCropAffine(truth, truth_angle, kSize, 1.4);
+  const cv::Matx23d Ad = AlignedCropAffine(det, det_angle, kSize, 1.4);
+  const cv::Matx23d M = CropRotationAffine(cv::Size(kSize, kSize), e.angle_deg, e.scale,
+                                           Vec2d(e.shift_x * kSize, e.shift_y * kSize));
+  auto apply = [](const cv::Matx23d& A, const Vec2d& p) {
+    return Vec2d(A(0, 0) * p.x() + A(0, 1) * p.y() + A(0, 2), A(1, 0) * p.x() + A(1, 1) * p.y() + A(1, 2));
+  };
+  for (const Vec2d& p : {Vec2d(300, 200), Vec2d(349, 246), Vec2d(320, 223), Vec2d(0, 479)}) {
+    const Vec2d want = apply(Ad, p), got = apply(M, apply(At, p));
+    EXPECT_NEAR(got.x(), want.x(), 1e-6) << p.transpose();
+    EXPECT_NEAR(got.y(), want.y(), 1e-6) << p.transpose();
+  }
+  // The angle is the difference of the two hand angles (the crop rotates by it), the scale the
+  // ratio of the box sizes (max side 46 -> 48: the detector's crop shows the hand smaller).
+  EXPECT_NEAR(std::abs(e.angle_deg), 18, 1e-9);
+  EXPECT_NEAR(e.scale, 46.0 / 48.0, 1e-9);
+}
+
+TEST(CropGeometryErrorTest, AugmentationAppliesADrawnErrorOnTopAndLeavesOtherDrawsAlone) {
+  HandAugmentOptions o = AllOff();
+  o.rotation = true;
+  o.rotation_min_deg = o.rotation_max_deg = 0;
+  o.crop_errors = {{12.0, 1.25, 0.05, -0.1, 0.6}};
+  HandCrop c = SyntheticHand();
+  std::mt19937_64 rng(5);
+  auto r = AugmentHandCrop(c, o, rng);
+  ASSERT_TRUE(r.ok());
+  EXPECT_DOUBLE_EQ(r->angle_deg, 12.0);
+  EXPECT_DOUBLE_EQ(r->scale, 1.25);
+  EXPECT_NEAR(r->shift_px.x(), 0.05 * kSize, 1e-12);
+  EXPECT_NEAR(r->shift_px.y(), -0.1 * kSize, 1e-12);
+  // Gloves and low light draw from their own streams: the same with and without the errors.
+  HandAugmentOptions g = o;
+  g.gloves = true;
+  g.glove_prob = 1;
+  g.low_res_low_light = true;
+  HandAugmentOptions g0 = g;
+  g0.crop_errors.clear();
+  HandCrop c1 = SyntheticHand(), c2 = SyntheticHand();
+  std::mt19937_64 r1(9), r2(9);
+  auto a1 = AugmentHandCrop(c1, g, r1), a2 = AugmentHandCrop(c2, g0, r2);
+  ASSERT_TRUE(a1.ok() && a2.ok());
+  EXPECT_EQ(a1->glove_bgr, a2->glove_bgr);
+  EXPECT_EQ(a1->low_res_low_light.scale, a2->low_res_low_light.scale);
+  EXPECT_DOUBLE_EQ(a1->low_res_low_light.brightness, a2->low_res_low_light.brightness);
+}
+
+TEST(CropGeometryErrorTest, FileRoundTripAndBadLinesNameTheFileAndLine) {
+  const std::string path = ::testing::TempDir() + "/crop_errors.jsonl";
+  std::vector<CropGeometryError> v = {{-40.5, 0.8, 0.01, 0.02, 0.55}, {3, 1.1, -0.2, 0, 0.9}};
+  ASSERT_TRUE(WriteCropGeometryErrors(path, v).ok());
+  auto back = LoadCropGeometryErrors(path);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  ASSERT_EQ(back->size(), 2u);
+  EXPECT_DOUBLE_EQ((*back)[0].angle_deg, -40.5);
+  EXPECT_DOUBLE_EQ((*back)[1].shift_x, -0.2);
+  EXPECT_DOUBLE_EQ((*back)[0].iou, 0.55);
+  {
+    std::ofstream f(path);
+    f << CropGeometryErrorToJson(v[0]).dump() << "\n{\"angle_deg\": 1, \"scale\": 9, \"shift\": [0, 0]}\n";
+  }
+  EXPECT_THAT(LoadCropGeometryErrors(path).status(),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr(path + ":2: crop error: scale 9")));
+  { std::ofstream f(path); f << "not json\n"; }
+  EXPECT_THAT(LoadCropGeometryErrors(path).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr(":1: not JSON")));
+  { std::ofstream f(path); }
+  EXPECT_THAT(LoadCropGeometryErrors(path).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("no crop errors")));
+  EXPECT_THAT(LoadCropGeometryErrors(path + ".missing").status(), StatusIs(StatusCode::kNotFound, HasSubstr(".missing")));
 }
 
 TEST(HandAugmentTest, DefaultsAreThePapersSettings) {

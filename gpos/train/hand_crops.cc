@@ -175,4 +175,24 @@ void ApplyCropAffine(const cv::Matx23d& B, HandTrainItem& it) {
   }
 }
 
+StatusOr<HandTrainItem> AugmentHandItem(const HandTrainItem& src, const HandAugmentOptions& aug, std::mt19937_64& rng) {
+  HandTrainItem it = src;
+  it.image = src.image.clone();
+  it.mask = src.mask.empty() ? cv::Mat() : src.mask.clone();
+  HandCrop c;
+  c.image = it.image;
+  c.keypoints_px = it.keypoints;
+  c.keypoint_weight = it.weight;
+  c.mask = it.mask;
+  c.box_px = it.box;
+  GPOS_ASSIGN_OR_RETURN(HandAugmentRecord r, AugmentHandCrop(c, aug, rng));
+  it.image = c.image;
+  it.mask = c.mask;
+  if (r.rotated) {
+    ApplyCropAffine(r.affine, it);  // keypoints, box, frame affine, 3D targets
+    it.weight = c.keypoint_weight;
+  }
+  return it;
+}
+
 }  // namespace gpos::train

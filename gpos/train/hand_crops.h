@@ -35,6 +35,7 @@
 #include "gpos/core/status.h"
 #include "gpos/data/samples.h"
 #include "gpos/stages/hands/hand_models.h"
+#include "gpos/train/hand_augment.h"
 
 namespace gpos::train {
 
@@ -77,5 +78,9 @@ StatusOr<std::vector<HandTrainItem>> PrepareHandItems(const std::vector<data::Ha
 // frame_to_crop follow it, rel_mm and cam_t are rotated / moved with it. Image and mask are not
 // touched (the augmentation warps them).
 void ApplyCropAffine(const cv::Matx23d& B, HandTrainItem& item);
+
+// An augmented copy of an item (AugmentHandCrop): image, mask, keypoints and 3D targets move
+// together; the source is left as it is.
+StatusOr<HandTrainItem> AugmentHandItem(const HandTrainItem& src, const HandAugmentOptions& aug, std::mt19937_64& rng);
 
 }  // namespace gpos::train

@@ -85,6 +85,17 @@ StatusOr<Json> EvaluateHands(const EvalHandsOptions& o) {
   if (samples.empty()) return InvalidArgumentError("eval hands: --data " + o.data + " has no hand samples");
   if (o.limit >= 0 && static_cast<int>(samples.size()) > o.limit) samples.resize(o.limit);
   GPOS_ASSIGN_OR_RETURN(std::vector<HandTrainItem> items, PrepareHandItems(samples, S, 2, "eval set", o.quiet));
+  if (!o.crop_errors.empty()) {
+    HandAugmentOptions place;  // geometry only: the measured error, nothing uniform, no colour
+    place.low_res_low_light = false;
+    place.gloves = false;
+    place.rotation_min_deg = place.rotation_max_deg = 0;
+    GPOS_ASSIGN_OR_RETURN(place.crop_errors, LoadCropGeometryErrors(o.crop_errors));
+    for (size_t i = 0; i < items.size(); ++i) {
+      std::mt19937_64 rng(o.crop_error_seed * 0x9E3779B97F4A7C15ull + i);
+      GPOS_ASSIGN_OR_RETURN(items[i], AugmentHandItem(items[i], place, rng));
+    }
+  }
 
   std::vector<hands::HandEstimate> est;
   std::unique_ptr<ProgressBar> bar;
@@ -132,6 +143,7 @@ StatusOr<Json> EvaluateHands(const EvalHandsOptions& o) {
     }
   }
   Json j = {{"data", o.data},
+            {"crop_errors", o.crop_errors.empty() ? Json(nullptr) : Json(o.crop_errors)},
             {"landmarks_model", mo.landmarks_path},
             {"landmarks_sha256", models->landmarks_sha256()},
             {"pose_model", mo.pose_path},

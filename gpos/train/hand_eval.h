@@ -31,6 +31,11 @@ struct EvalHandsOptions {
   std::string draw;     // contact sheet PNG of the first crops with predictions, "" = none
   int draw_count = 48;
   bool quiet = false;
+  // Crops placed as a detector places them: each crop gets one of these measured errors
+  // (`gpos eval detector --crop-errors`), drawn with crop_error_seed and the crop's index, so the
+  // hand models are measured on the crops the runtime would give them. Empty: true-box crops.
+  std::string crop_errors;
+  uint64_t crop_error_seed = 1;
 };
 
 StatusOr<Json> EvaluateHands(const EvalHandsOptions& options);

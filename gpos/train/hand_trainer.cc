@@ -32,27 +32,6 @@ namespace {
 
 constexpr const char* kGestureMlpFormat = "gpos-gesture-mlp";
 
-// An augmented copy of a training crop (image, mask, keypoints, 3D targets move together).
-StatusOr<HandTrainItem> Augmented(const HandTrainItem& src, const HandAugmentOptions& aug, std::mt19937_64& rng) {
-  HandTrainItem it = src;
-  it.image = src.image.clone();
-  it.mask = src.mask.empty() ? cv::Mat() : src.mask.clone();
-  HandCrop c;
-  c.image = it.image;
-  c.keypoints_px = it.keypoints;
-  c.keypoint_weight = it.weight;
-  c.mask = it.mask;
-  c.box_px = it.box;
-  GPOS_ASSIGN_OR_RETURN(HandAugmentRecord r, AugmentHandCrop(c, aug, rng));
-  it.image = c.image;
-  it.mask = c.mask;
-  if (r.rotated) {
-    ApplyCropAffine(r.affine, it);  // keypoints, box, frame affine, 3D targets
-    it.weight = c.keypoint_weight;
-  }
-  return it;
-}
-
 // N x 3 x S x S float BGR 0..255.
 torch::Tensor ImagesTensor(const std::vector<const HandTrainItem*>& items) {
   const int64_t n = static_cast<int64_t>(items.size());
@@ -181,6 +160,9 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
   TrainHandsOptions o = opt;
   if (o.epochs == 0) o.epochs = DefaultEpochs(o.model);
   if (o.lr == 0) o.lr = DefaultLr(o.model);
+  if (!o.crop_errors.empty()) {
+    GPOS_ASSIGN_OR_RETURN(o.augmentation.crop_errors, LoadCropGeometryErrors(o.crop_errors));
+  }
   const std::string what = std::string("train ") + HandModelName(o.model);
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
@@ -556,7 +538,15 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         {"val_data", o.val},
         {"hyper", {{"epochs", o.epochs}, {"batch", o.batch}, {"lr", o.lr}, {"weight_decay", o.weight_decay},
                    {"augment", o.augment}, {"heatmaps", o.heatmaps}, {"gesture_input", o.gesture_input},
-                   {"pos_weight", pos_weight}, {"hagrid18", o.hagrid18}, {"threads", o.threads}}}};
+                   {"pos_weight", pos_weight}, {"hagrid18", o.hagrid18}, {"threads", o.threads}}},
+        {"augmentation", {{"low_res_low_light", o.augmentation.low_res_low_light},
+                          {"rotation_deg", {o.augmentation.rotation_min_deg, o.augmentation.rotation_max_deg}},
+                          {"rotation", o.augmentation.rotation},
+                          {"scale_jitter", o.augmentation.scale_jitter},
+                          {"shift_jitter", o.augmentation.shift_jitter_frac},
+                          {"gloves", o.augmentation.gloves}, {"glove_prob", o.augmentation.glove_prob},
+                          {"crop_errors", o.crop_errors},
+                          {"crop_errors_n", o.augmentation.crop_errors.size()}}}};
     if (o.model == HandModel::kPose || o.model == HandModel::kGesture)
       base_meta["pose_target"] = "root-relative mm, aligned crop frame (train/hand_crops.h)";
     log.Write({{"type", "start"}, {"meta", base_meta}});
@@ -599,7 +589,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
           const int64_t idx = order[(s * o.batch + k) % n];
           if (o.augment) {
             std::mt19937_64 rng(MixSeed(MixSeed(o.seed, epoch), idx));
-            GPOS_ASSIGN_OR_RETURN(HandTrainItem a, Augmented(train[idx], o.augmentation, rng));
+            GPOS_ASSIGN_OR_RETURN(HandTrainItem a, AugmentHandItem(train[idx], o.augmentation, rng));
             aug.push_back(std::move(a));
           } else {
             aug.push_back(train[idx]);

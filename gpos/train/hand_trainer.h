@@ -61,6 +61,9 @@ struct TrainHandsOptions {
   int feature_dim = 256;          // pose: F_l / F_g size
   bool augment = true;
   HandAugmentOptions augmentation;
+  // A `gpos eval detector --crop-errors` file: loaded into augmentation.crop_errors (rotated
+  // crops then also get a measured detector error). "" = none.
+  std::string crop_errors;
   int log_every_steps = 20;
   int64_t max_steps = -1;         // stop after this many steps (smoke tests), -1 = no limit
   double max_minutes = 0;         // stop (and save) after this wall time, 0 = no limit
