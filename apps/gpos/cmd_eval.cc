@@ -115,7 +115,7 @@ Status RunEvalBenchmark(const BenchmarkArgs& a) {
     if (!r.metrics.roc) return FailedPreconditionError("eval benchmark: --roc needs both okay and non-okay frames");
     const std::string name = std::filesystem::path(a.e.data).lexically_normal().filename().string();
     GPOS_RETURN_IF_ERROR(eval::WriteRocPng(a.roc, *r.metrics.roc, "OK, image level: " + name,
-                                           a.e.pipeline.ok_threshold));
+                                           r.summary["threshold"].get<double>()));
     std::cerr << "wrote " << a.roc << "\n";
   }
   return OkStatus();
@@ -199,7 +199,8 @@ void AddEvalCommand(CLI::App& app) {
   bc->add_option("--models", b.e.pipeline.models_dir, "folder with manifest.json and the models")->capture_default_str();
   bc->add_option("--backend", b.e.pipeline.backend, "opencv (ONNX files) | torch (checkpoints)")->capture_default_str();
   bc->add_option("--threads", b.e.pipeline.threads, "backend threads per network")->capture_default_str();
-  bc->add_option("--ok-threshold", b.e.pipeline.ok_threshold, "OK score threshold T for TP / TN")->capture_default_str();
+  bc->add_option("--ok-threshold", b.e.pipeline.ok_threshold,
+                 "OK score threshold T for TP / TN (0: the models' operating point, manifest.json)")->capture_default_str();
   bc->add_option("--detector-threshold", b.e.pipeline.detector_threshold, "detection score threshold")->capture_default_str();
   bc->add_option("--limit", b.e.limit, "evaluate only the first N frames (-1: all)")->capture_default_str();
   bc->add_option("--results", b.e.results, "write every frame's result here (JSON lines)")->capture_default_str();

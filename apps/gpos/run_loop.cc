@@ -612,7 +612,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     if (!a.out.empty() && a.write_results && r.detector_ran && r.max_ok_score > key_score) {
       key_score = r.max_ok_score;
       keyframe = frame.color.clone();
-      pipeline::DrawFrameResult(r, &keyframe, a.p.ok_threshold);
+      pipeline::DrawFrameResult(r, &keyframe, pipe->ok_threshold());
     }
     // Annotated snapshots of the moments that matter (with --out): confirmation, motion start,
     // every stop, arrival — one per kind and second.
@@ -624,7 +624,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       else if (arrivals > snap_arrivals) tag = "arrived", snap_arrivals = arrivals;
       if (!tag.empty()) {
         cv::Mat img = frame.color.clone();
-        pipeline::DrawFrameResult(r, &img, a.p.ok_threshold);
+        pipeline::DrawFrameResult(r, &img, pipe->ok_threshold());
         char name[64];
         std::snprintf(name, sizeof(name), "/event_%07.3fs_%s.png", t, tag.c_str());
         cv::imwrite(a.out + name, img);
@@ -633,12 +633,12 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     if (jsonl) jsonl << r.ToJson().dump() << "\n";
     if (video.isOpened()) {
       cv::Mat img = frame.color.clone();
-      pipeline::DrawFrameResult(r, &img, a.p.ok_threshold);
+      pipeline::DrawFrameResult(r, &img, pipe->ok_threshold());
       video.write(img);
     }
     const auto wall_now = std::chrono::steady_clock::now();
     if (!a.quiet && (a.print_hz <= 0 || std::chrono::duration<double>(wall_now - last_print).count() >= 1.0 / a.print_hz)) {
-      std::cout << OneLine(r, a.p.ok_threshold) << "\n";
+      std::cout << OneLine(r, pipe->ok_threshold()) << "\n";
       last_print = wall_now;
     }
   }

@@ -14,3 +14,4 @@ gpos_add_test(gpos_pipeline_depth_reading_test SRCS depth_reading_test.cc DEPS g
 gpos_add_test(gpos_pipeline_target_geometry_test SRCS target_geometry_test.cc DEPS gpos_pipeline LABELS unit)
 gpos_add_test(gpos_pipeline_tracker_test SRCS tracker_test.cc DEPS gpos_pipeline LABELS unit)
 gpos_add_test(gpos_pipeline_latest_frame_test SRCS latest_frame_test.cc DEPS gpos_pipeline LABELS unit)
+gpos_add_test(gpos_pipeline_model_set_test SRCS model_set_test.cc DEPS gpos_pipeline LABELS unit)

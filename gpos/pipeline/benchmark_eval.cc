@@ -86,7 +86,7 @@ StatusOr<BenchmarkEvalResult> EvaluateBenchmark(const BenchmarkEvalOptions& a) {
     if (!a.draw_dir.empty() && drawn < a.draw) {
       std::filesystem::create_directories(a.draw_dir);
       cv::Mat img = f.color.clone();
-      DrawFrameResult(r, &img, po.ok_threshold);
+      DrawFrameResult(r, &img, pipe->ok_threshold());
       if (bf.center_px)
         cv::drawMarker(img, cv::Point2d(bf.center_px->x(), bf.center_px->y()),
                        cv::Scalar(255, 0, 255), cv::MARKER_CROSS, 10, 1, cv::LINE_AA);
@@ -100,11 +100,11 @@ StatusOr<BenchmarkEvalResult> EvaluateBenchmark(const BenchmarkEvalOptions& a) {
   }
   if (bar) bar->Done();
   GPOS_ASSIGN_OR_RETURN(eval::BenchmarkMetrics m,
-                        eval::ComputeBenchmarkMetrics(recs, po.ok_threshold));
+                        eval::ComputeBenchmarkMetrics(recs, pipe->ok_threshold()));
   Json out = m.ToJson();
   out["fps"] = process_ms > 0 ? 1000.0 * static_cast<double>(recs.size()) / process_ms : 0.0;
   out["data"] = a.data;
-  out["threshold"] = po.ok_threshold;
+  out["threshold"] = pipe->ok_threshold();
   out["pipeline"] = pipe->Describe();
   Json stages = Json::object();
   for (const auto& [k, v] : stage_ms) {
@@ -115,7 +115,7 @@ StatusOr<BenchmarkEvalResult> EvaluateBenchmark(const BenchmarkEvalOptions& a) {
   Json by = Json::object();
   for (const auto& [g, rs] : groups) {
     GPOS_ASSIGN_OR_RETURN(eval::BenchmarkMetrics gm,
-                          eval::ComputeBenchmarkMetrics(rs, po.ok_threshold));
+                          eval::ComputeBenchmarkMetrics(rs, pipe->ok_threshold()));
     by[g] = gm.ToJson();
   }
   out["by_group"] = by;

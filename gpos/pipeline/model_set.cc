@@ -11,7 +11,8 @@ Json ModelSet::ToJson() const {
   return Json{{"detector", f(detector)},
               {"landmarks", f(landmarks)},
               {"pose", f(pose)},
-              {"backend", backend}};
+              {"backend", backend},
+              {"ok_threshold", ok_threshold}};
 }
 
 StatusOr<ModelSet> FindModelSet(const std::string& models_dir, const std::string& backend,
@@ -62,6 +63,14 @@ StatusOr<ModelSet> FindModelSet(const std::string& models_dir, const std::string
     GPOS_RETURN_IF_ERROR(find("detector", &set.detector));
     GPOS_RETURN_IF_ERROR(find("landmarks", &set.landmarks));
     GPOS_RETURN_IF_ERROR(find("pose", &set.pose));
+    for (const Json& e : manifest["models"]) {
+      if (!e.is_object() || e.value("name", "") != "pose" || !e.contains("ok_threshold")) continue;
+      const Json& t = e["ok_threshold"];
+      if (!t.is_number() || !(t.get<double>() > 0 && t.get<double>() < 1))
+        return InvalidArgumentError("models: " + manifest_path.string() +
+                                    ": model \"pose\" ok_threshold must be a number in (0, 1), got " + t.dump());
+      set.ok_threshold = t.get<double>();
+    }
   }
   for (const ModelFile* m : {&set.detector, &set.landmarks, &set.pose})
     if (!fs::exists(m->path)) return NotFoundError("models: " + m->path + " does not exist");

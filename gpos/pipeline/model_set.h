@@ -31,6 +31,9 @@ struct ModelFile {
 struct ModelSet {
   ModelFile detector, landmarks, pose;
   std::string backend;  // "opencv" | "torch"
+  // The pose model's OK operating point: the manifest's "ok_threshold" of the "pose" entry, chosen
+  // on a validation benchmark and recorded in its model card (0.5 when the manifest has none).
+  double ok_threshold = 0.5;
   // {"detector": {"path", "sha256"}, ...} for logs and result files.
   Json ToJson() const;
 };

@@ -39,8 +39,8 @@ Status PipelineOptions::Validate() const {
                                 std::to_string(detector_threshold));
   if (!(hand_margin_mm >= 0 && hand_margin_mm < 200) || !(widen_fraction > 0 && widen_fraction <= 3))
     return InvalidArgumentError("pipeline: need 0 <= hand margin < 200 mm and 0 < widen fraction <= 3");
-  if (!(ok_threshold > 0 && ok_threshold < 1))
-    return InvalidArgumentError("pipeline: OK threshold must be in (0, 1), got " +
+  if (!(ok_threshold == 0 || (ok_threshold > 0 && ok_threshold < 1)))
+    return InvalidArgumentError("pipeline: OK threshold must be in (0, 1) (or 0: the models'), got " +
                                 std::to_string(ok_threshold));
   if (max_hands < 1)
     return InvalidArgumentError("pipeline: max hands must be >= 1, got " +
@@ -182,6 +182,7 @@ Pipeline::Pipeline() : impl_(std::make_unique<Impl>()) {}
 Pipeline::~Pipeline() = default;
 const PipelineOptions& Pipeline::options() const { return impl_->o; }
 const ModelSet& Pipeline::models() const { return impl_->models; }
+double Pipeline::ok_threshold() const { return impl_->o.ok_threshold; }
 
 StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const PipelineOptions& o) {
   GPOS_RETURN_IF_ERROR(o.Validate());
@@ -189,6 +190,7 @@ StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const PipelineOptions& o) {
   Impl& I = *p->impl_;
   I.o = o;
   GPOS_ASSIGN_OR_RETURN(I.models, FindModelSet(o.models_dir, o.backend, o.verify_checksums));
+  if (I.o.ok_threshold == 0) I.o.ok_threshold = I.models.ok_threshold;
   detector::HandDetectorOptions d;
   d.model_path = I.models.detector.path;
   d.expected_sha256 = I.models.detector.sha256;

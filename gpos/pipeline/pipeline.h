@@ -53,7 +53,9 @@ struct PipelineOptions {
   bool verify_checksums = true;       // models must match manifest.json's sha256
   int threads = 2;                    // backend threads per network (2: both cores of the target; bench pipeline)
   float detector_threshold = 0.3f;    // detection score to keep a hand / body / bed
-  double ok_threshold = 0.5;          // OK probability for "OK" (the paper's T)
+  // OK probability for "OK" (the paper's T); 0 = the models' operating point (ModelSet::ok_threshold,
+  // from manifest.json). Pipeline::ok_threshold() gives the one in use.
+  double ok_threshold = 0;
   int max_hands = 8;  // technician hands through the hand models per frame, best first
   // The depth disc's radius is set per hand from its ring (RingDepthRadiusPx: inside the hole).
   // Readings nearer than the hand's own depth (on its ring keypoints) + hand_margin_mm are the
@@ -125,6 +127,7 @@ class Pipeline {
   void Reset();
   const PipelineOptions& options() const;
   const ModelSet& models() const;
+  double ok_threshold() const;  // the OK threshold in use (the option's, or the models' when it is 0)
   // {"models": ..., "backend", "detector_sha256", ...} for logs and result files.
   Json Describe() const;
 
