@@ -127,8 +127,8 @@ TEST_F(PipelineIntegrationTest, OpenCvAndTorchBackendsAgree) {
       ++hands;
       EXPECT_EQ(x.ok, y.ok) << "frame " << i << " hand " << k;
       // Each pipeline crops from its own detector's box (equal within 0.05 px), so the OK scores
-      // differ by more than the networks' own 1e-4: 0.0018 at most over 200 dim frames (v1 models,
-      // docs/pipeline.md), 3.3e-4 here with v2. The decisions must agree (above).
+      // differ by more than the networks' own 1e-4: 5.0e-4 at most over 200 dim frames
+      // (docs/pipeline.md), 3.3e-4 here. The decisions must agree (above).
       EXPECT_NEAR(x.est.ok_prob, y.est.ok_prob, 2e-3);
       EXPECT_NEAR((x.ring_px - y.ring_px).norm(), 0.0, 0.02);
       EXPECT_EQ(x.target_source, y.target_source);
