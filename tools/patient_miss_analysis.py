@@ -21,6 +21,15 @@ def iou(a, b):
 def box(b):
     return [b["x0"], b["y0"], b["x1"], b["y1"]] if isinstance(b, dict) else b
 
+def hand_at(res, c):
+    """The detected hand whose box holds the truth ring centre (3 px margin), best score first, as
+    `gpos eval benchmark` finds it for `misses`."""
+    at = None
+    for h in res["hands"]:
+        if inside(box(h["box"]), c, 3.0) and (at is None or h["score"] > at["score"]):
+            at = h
+    return at
+
 labels = [json.loads(l) for l in open(sys.argv[1] + "/labels.jsonl")]
 results = [json.loads(l) for l in open(sys.argv[2])]
 n_ok = n_pat = 0
@@ -30,11 +39,7 @@ for lab, res in zip(labels, results):
         continue
     n_ok += 1
     c = lab["center_px"]
-    at = None
-    for h in res["hands"]:
-        b = box(h["box"])
-        if inside(b, c, 3.0) and (at is None or h["score"] > at["score"]):
-            at = h
+    at = hand_at(res, c)
     if at is None or not at["patient"]:
         continue
     n_pat += 1
@@ -76,10 +81,7 @@ def pairs():
         if lab["label"] != "okay" or lab["center_px"] is None:
             continue
         c = lab["center_px"]
-        at = None
-        for h in res["hands"]:
-            if inside(box(h["box"]), c, 3.0) and (at is None or h["score"] > at["score"]):
-                at = h
+        at = hand_at(res, c)
         th = next((th for th in lab["truth"]["hands"] if th.get("is_ok") and th["role"] != "patient"
                    and inside(th["box"], c, 3.0)), None)
         if at is None or th is None:

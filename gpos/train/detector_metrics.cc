@@ -2,6 +2,7 @@
 #include "gpos/train/detector_metrics.h"
 
 #include <algorithm>
+#include <utility>
 
 #include "gpos/core/hand.h"
 #include "gpos/eval/coco_map.h"
@@ -67,30 +68,26 @@ StatusOr<DetectorMetrics> EvaluateDetector(const std::vector<data::DetectionSamp
       if (!hand_dets.empty()) ++img_found;
     }
     std::vector<char> taken(objs.size(), 0);
-    for (int k : hand_dets) {
-      const detector::Detection& d = dets[i][k];
+    // The untaken GT hand (with a known angle, if asked) overlapping `box` most, by at least min_iou.
+    auto best_untaken = [&](const Box2d& box, double min_iou, bool need_angle) -> std::pair<int, double> {
       int best = -1;
-      double best_iou = options.match_iou;
+      double best_iou = min_iou;
       for (int g : gt_hands) {
-        if (taken[g]) continue;
-        const double iou = IoU(d.box, objs[g].box);
+        if (taken[g] || (need_angle && !objs[g].angle_deg)) continue;
+        const double iou = IoU(box, objs[g].box);
         if (iou >= best_iou) {
           best_iou = iou;
           best = g;
         }
       }
+      return {best, best_iou};
+    };
+    for (int k : hand_dets) {
+      const detector::Detection& d = dets[i][k];
+      const auto [best, best_iou] = best_untaken(d.box, options.match_iou, false);
       if (best < 0) {
         // A loose overlap with a hand no other detection took: the runtime crops it all the same.
-        int loose = -1;
-        double loose_iou = options.crop_error_min_iou;
-        for (int g : gt_hands) {
-          if (taken[g] || !objs[g].angle_deg) continue;
-          const double iou = IoU(d.box, objs[g].box);
-          if (iou >= loose_iou) {
-            loose_iou = iou;
-            loose = g;
-          }
-        }
+        const int loose = best_untaken(d.box, options.crop_error_min_iou, true).first;
         if (loose >= 0)
           m.crop_errors.push_back(MeasureCropGeometryError(objs[loose].box, *objs[loose].angle_deg, d.box,
                                                            d.angle_deg, options.crop_scale));
