@@ -50,6 +50,13 @@ LoopRun Gpos(const std::string& args, const std::string& out_dir) {
   return r;
 }
 
+// The run ended with exit code 0 and wrote its summary.json; on failure, the run's output.
+::testing::AssertionResult Completed(const LoopRun& r) {
+  if (r.code != 0) return ::testing::AssertionFailure() << "exit code " << r.code << "\n" << r.out;
+  if (!r.summary.is_object()) return ::testing::AssertionFailure() << "no summary.json object\n" << r.out;
+  return ::testing::AssertionSuccess();
+}
+
 int Count(const Json& arr, const std::string& key, const std::string& value) {
   int c = 0;
   for (const Json& e : arr)
@@ -62,9 +69,8 @@ int Count(const Json& arr, const std::string& key, const std::string& value) {
 TEST(ClosedLoopTest, OperatorStopDuringTheMotionStopsTheTable) {
   TempDir dir;
   const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --operator-stop-at 7.0", dir.str());
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
-  ASSERT_TRUE(s.is_object()) << r.out;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
   EXPECT_EQ(s["arrivals"].get<int>(), 0);
   ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
@@ -95,9 +101,8 @@ TEST(ClosedLoopTest, OperatorStopDuringTheMotionStopsTheTable) {
 TEST(ClosedLoopTest, HoldModeStopsWhenTheHandIsWithdrawn) {
   TempDir dir;
   const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3&hold=5.1'", dir.str());
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
-  ASSERT_TRUE(s.is_object()) << r.out;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
   ASSERT_GE(s["stops"].size(), 1u);
   EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "enable_lost");
@@ -110,9 +115,8 @@ TEST(ClosedLoopTest, HoldModeStopsWhenTheHandIsWithdrawn) {
 TEST(ClosedLoopTest, FrozenCameraDuringTheMotionStopsTheTable) {
   TempDir dir;
   const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault freeze@6.5", dir.str());
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
-  ASSERT_TRUE(s.is_object()) << r.out;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
   ASSERT_GE(s["stops"].size(), 1u);
   EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
@@ -126,9 +130,8 @@ TEST(ClosedLoopTest, FrozenCameraDuringTheMotionStopsTheTable) {
 TEST(ClosedLoopTest, CameraTimestampsGoingBackStopTheTable) {
   TempDir dir;
   const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault timeback@6.5", dir.str());
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
-  ASSERT_TRUE(s.is_object()) << r.out;
   EXPECT_EQ(s["motions"].get<int>(), 1);
   ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
   EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
@@ -141,9 +144,8 @@ TEST(ClosedLoopTest, TableRunningTheWrongWayIsStoppedByTheGate) {
   TempDir dir;
   const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --table-fault wrong_direction --table-fault-after 0.5",
                      dir.str());
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
-  ASSERT_TRUE(s.is_object()) << r.out;
   EXPECT_EQ(s["motions"].get<int>(), 1);
   ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
   EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "wrong_direction");
@@ -155,8 +157,7 @@ TEST(ClosedLoopTest, TableRunningTheWrongWayIsStoppedByTheGate) {
 TEST(ClosedLoopTest, ShortHoldNeverMoves) {
   TempDir dir;
   const LoopRun r = Gpos("--source 'sim:ok_short?seed=4'", dir.str());
-  ASSERT_EQ(r.code, 0) << r.out;
-  ASSERT_TRUE(r.summary.is_object()) << r.out;
+  ASSERT_TRUE(Completed(r));
   EXPECT_EQ(r.summary["motions"].get<int>(), 0);
   EXPECT_EQ(r.summary["commands"].size(), 0u);
   EXPECT_FALSE(r.summary.contains("confirmed_at_s"));
