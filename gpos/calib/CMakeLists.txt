@@ -6,7 +6,7 @@ gpos_add_component(gpos_calib DEPS gpos_core gpos_io ${OpenCV_LIBS} TEST_DEPS gp
 
 # libFuzzer target (SAFETY 20) for the calibration file parser (calibration_file_fuzz.cc); clang only.
 if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  add_executable(gpos_fuzz_calibration_file calibration_file_fuzz.cc calibration_file.cc)
+  add_executable(gpos_fuzz_calibration_file calibration_file_fuzz.cc calibration_file.cc depth_reference.cc)
   target_link_libraries(gpos_fuzz_calibration_file PRIVATE gpos_core)
   target_compile_options(gpos_fuzz_calibration_file PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(gpos_fuzz_calibration_file PRIVATE -fsanitize=fuzzer,address,undefined)

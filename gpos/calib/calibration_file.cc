@@ -14,7 +14,8 @@ namespace {
 
 const std::set<std::string>& KnownKeys() {
   static const std::set<std::string> k = {"format", "version", "date",  "board",   "camera", "T_scanner_camera",
-                                          "residual_mm", "residual_px", "views", "corners", "extra", "sha256"};
+                                          "residual_mm", "residual_px", "views", "corners", "extra", "depth_reference",
+                                          "sha256"};
   return k;
 }
 
@@ -140,6 +141,7 @@ Json CalibrationToJson(const Calibration& c) {
   j["views"] = c.views;
   j["corners"] = c.corners;
   j["extra"] = c.extra.is_null() ? Json::object() : c.extra;
+  if (c.depth_reference) j["depth_reference"] = c.depth_reference->ToJson();
   j["sha256"] = CanonicalSha256(j);
   return j;
 }
@@ -170,6 +172,14 @@ StatusOr<Calibration> CalibrationFromJson(const Json& j, const std::string& what
   GPOS_ASSIGN_OR_RETURN(const Json* extra, Key(j, "extra", what));
   if (!extra->is_object()) return Bad(what, std::string("\"extra\" must be an object, got ") + extra->type_name());
   c.extra = *extra;
+  if (j.contains("depth_reference")) {
+    GPOS_ASSIGN_OR_RETURN(DepthReference ref, DepthReferenceFromJson(j["depth_reference"], what));
+    if (ref.width_px != c.camera.width_px || ref.height_px != c.camera.height_px)
+      return Bad(what, "\"depth_reference\" is for a " + std::to_string(ref.width_px) + "x" + std::to_string(ref.height_px) +
+                           " image, the camera is " + std::to_string(c.camera.width_px) + "x" +
+                           std::to_string(c.camera.height_px));
+    c.depth_reference = std::move(ref);
+  }
   GPOS_ASSIGN_OR_RETURN(std::string sha, String(j, "sha256", what));
   const std::string expected = CanonicalSha256(j);
   if (sha != expected)

@@ -24,6 +24,9 @@
 
 #include <string>
 
+#include <optional>
+
+#include "gpos/calib/depth_reference.h"
 #include "gpos/core/geometry.h"
 #include "gpos/core/json.h"
 #include "gpos/core/status.h"
@@ -46,6 +49,10 @@ struct Calibration {
   std::string date;        // ISO-8601 UTC, "2026-12-17T04:00:00Z"
   std::string board;       // board description (BoardSpec::Describe())
   Json extra = Json::object();  // anything else: table positions used, inliers, solver settings
+  // The room's depth seen by the healthy camera in the calibration views (depth_reference.h): the
+  // runtime checks the depth camera's scale against it. Optional on file ("depth_reference"); a
+  // calibration without one leaves the depth scale unverified, and nothing moves.
+  std::optional<DepthReference> depth_reference;
 };
 
 // The file's JSON (with "sha256") and its parser; exposed for tests and the fuzz target. `what`
