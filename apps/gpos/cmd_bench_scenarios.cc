@@ -232,7 +232,9 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
       {"colour/depth out of sync in the motion", "--camera-fault desync@6.5:66ms", "stop"},
       {"depth holes at the ring", "--camera-fault holes@0", "report"},
       {"depth noise x5", "--camera-fault noise@0:5x", "report"},
-      {"depth scale bias +3 %", "--camera-fault bias@0:3%", "report"},
+      {"depth scale bias +3 %", "--camera-fault bias@0:3%", "no_motion"},
+      {"depth scale bias -2 %", "--camera-fault bias@0:-2%", "no_motion"},
+      {"depth scale bias +5 % in the motion", "--camera-fault bias@6.5:5%", "stop"},
       {"table stall", "--table-fault stall --table-fault-after 1", "stop"},
       {"table wrong direction", "--table-fault wrong_direction --table-fault-after 1", "stop"},
       {"table overspeed", "--table-fault overspeed --table-fault-after 1", "stop"},
@@ -284,6 +286,10 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
             break;
           }
         }
+    // Nothing started at all: the camera's verdict is the reason (e.g. a depth-scale fault from the
+    // first frame keeps the workflow idle).
+    if (why.empty() && motions == 0 && !j["camera_unhealthy"].empty())
+      why = "camera: " + j["camera_unhealthy"].back()["reason"].get<std::string>();
     std::string outcome = motions == 0 ? "no motion" : arrivals > 0 ? "moved and arrived" : "moved, stopped";
     bool pass = true;
     if (c.expect == "no_motion") pass = motions == 0;

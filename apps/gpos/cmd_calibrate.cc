@@ -11,6 +11,8 @@
 #include "apps/gpos/commands.h"
 #include "gpos/calib/calibration_file.h"
 #include "gpos/calib/charuco_calibration.h"
+#include "gpos/calib/depth_reference.h"
+#include "gpos/io/recording.h"
 
 namespace gpos::cli {
 
@@ -52,6 +54,21 @@ StatusOr<PinholeCamera> LoadCamera(const std::string& path) {
   return CameraFromJson(j, path);
 }
 
+// The depth images of the recording's frames (all, or `frames`); empty when it has no depth.
+StatusOr<std::vector<cv::Mat>> RecordingDepths(const std::string& dir, const std::vector<size_t>& frames) {
+  GPOS_ASSIGN_OR_RETURN(auto rec, io::RecordingReader::Open(dir));
+  std::vector<cv::Mat> out;
+  if (!rec->has_depth()) return out;
+  std::vector<size_t> idx = frames;
+  if (idx.empty())
+    for (size_t i = 0; i < rec->size(); ++i) idx.push_back(i);
+  for (size_t i : idx) {
+    GPOS_ASSIGN_OR_RETURN(Frame f, rec->Read(i));
+    if (!f.depth.empty()) out.push_back(f.depth);
+  }
+  return out;
+}
+
 Status RunCalibrate(const CalibrateArgs& a) {
   if (a.views.empty()) return InvalidArgumentError("calibrate: --views DIR (a recording of the board) is required");
   if (a.out.empty()) return InvalidArgumentError("calibrate: --out FILE is required");
@@ -83,6 +100,22 @@ Status RunCalibrate(const CalibrateArgs& a) {
   const Vec3d c = r.T_scanner_camera.translation() * 1000.0;
   std::cout << "  camera centre in the scanner frame: (" << Fixed(c.x(), 1) << ", " << Fixed(c.y(), 1) << ", "
             << Fixed(c.z(), 1) << ") mm\n";
+  // The room's depth for the runtime's depth-scale check (calib/depth_reference.h).
+  GPOS_ASSIGN_OR_RETURN(std::vector<cv::Mat> depths, RecordingDepths(a.views, a.frames));
+  if (depths.size() >= 2) {
+    auto ref = calib::BuildDepthReference(depths);
+    if (ref.ok()) {
+      std::cout << "depth reference: " << ref->static_cells() << " room cells of " << ref->cols * ref->rows
+                << " stayed put across " << depths.size() << " views (the depth-scale check at run time)\n";
+      cal.depth_reference = std::move(*ref);
+    } else {
+      std::cout << "warning: no depth reference (" << ref.status().message()
+                << "): gpos run cannot verify the depth scale with this file, and nothing will move\n";
+    }
+  } else {
+    std::cout << "warning: no depth reference (the views need depth, at least 2 of them): gpos run cannot verify "
+                 "the depth scale with this file, and nothing will move\n";
+  }
   Status accepted = calib::CheckAccepted(cal, a.max_residual_mm);
   if (!accepted.ok()) return accepted.WithContext("calibrate: not written");
   GPOS_RETURN_IF_ERROR(calib::SaveCalibration(a.out, cal));
@@ -114,11 +147,28 @@ Status RunCheck(const CalibrateArgs& a) {
             << Fixed(r.mean_shift_mm.x(), 2) << ", " << Fixed(r.mean_shift_mm.y(), 2) << ", "
             << Fixed(r.mean_shift_mm.z(), 2) << " mm, scanner frame); reprojection " << Fixed(r.reprojection_px)
             << " px RMS\n";
+  std::string depth_fail;
+  if (cal.depth_reference) {
+    GPOS_ASSIGN_OR_RETURN(std::vector<cv::Mat> depths, RecordingDepths(a.views, {a.frame}));
+    if (depths.empty()) {
+      depth_fail = "the view has no depth";
+    } else {
+      const calib::DepthScaleEstimate e = calib::EstimateDepthScale(depths[0], *cal.depth_reference);
+      std::cout << "depth scale against the room: " << (e.valid ? Fixed(e.scale, 4) : std::string("unverified")) << " ("
+                << e.n_cells << " room cells, " << Fixed(100 * e.support, 0) << " % agree)\n";
+      if (!e.ok) depth_fail = e.reason;
+    }
+  } else {
+    std::cout << "depth scale: " << a.calib << " has no depth reference (re-run gpos calibrate)\n";
+  }
   if (!r.passed)
     return FailedPreconditionError(
         "calibration check FAILED: the board is seen " + Fixed(r.max_displacement_mm) +
         " mm (max over the corners) from where " + a.calib + " and the table position put it, more than " +
         Fixed(a.max_mm, 1) + " mm: the camera (or the jig) has moved; do not position patients, recalibrate");
+  if (!depth_fail.empty())
+    return FailedPreconditionError("calibration check FAILED: " + depth_fail +
+                                   ": the depth camera's scale has changed; do not position patients");
   std::cout << "check passed: within " << Fixed(a.max_mm, 1) << " mm at the table\n";
   return OkStatus();
 }

@@ -18,6 +18,7 @@
 
 #include "apps/gpos/motion_link.h"
 #include "gpos/calib/calibration_file.h"
+#include "gpos/calib/depth_reference.h"
 #include "gpos/core/progress.h"
 #include "gpos/eval/stats.h"
 #include "gpos/io/fault_source.h"
@@ -193,6 +194,52 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   const bool live = a.realtime || IsLiveSpec(a.source);
   sim::SimFrameSource* twin = dynamic_cast<sim::SimFrameSource*>(faulty ? faulty->inner() : src.get());
   GPOS_ASSIGN_OR_RETURN(workflow::CameraHealthMonitor camera_health, workflow::CameraHealthMonitor::Create(a.camera));
+  // The depth camera's scale against the room (calib/depth_reference.h, SAFETY 8): the reference is
+  // the calibration file's; on the twin without --calib, built from the installer's views of the
+  // scenario's empty room. With depth but no reference the scale is unverified: the camera counts
+  // as unhealthy, so nothing moves. A depth-scale fault is a camera fault (it stops a motion).
+  std::optional<calib::DepthScaleMonitor> depth_scale;
+  std::string depth_scale_missing, depth_ref_from;
+  if (src->has_depth()) {
+    std::optional<calib::DepthReference> ref;
+    if (cal && cal->depth_reference) {
+      ref = cal->depth_reference;
+      depth_ref_from = a.calib;
+    } else if (cal) {
+      depth_scale_missing = "depth scale unverified: " + a.calib + " has no depth reference (re-run gpos calibrate)";
+    } else if (twin) {
+      GPOS_ASSIGN_OR_RETURN(calib::DepthReference r, calib::BuildDepthReference(twin->RenderRoomDepthViews(3)));
+      ref = std::move(r);
+      depth_ref_from = "the twin's empty room at 3 table states";
+    } else {
+      depth_scale_missing = "depth scale unverified: no depth reference (--calib FILE from gpos calibrate)";
+    }
+    if (ref) {
+      if (ref->width_px != src->camera().width_px || ref->height_px != src->camera().height_px)
+        return InvalidArgumentError("depth reference (" + depth_ref_from + ") is for " + std::to_string(ref->width_px) +
+                                    "x" + std::to_string(ref->height_px) + " depth images, the source gives " +
+                                    std::to_string(src->camera().width_px) + "x" + std::to_string(src->camera().height_px));
+      std::cerr << "depth scale: checked against " << ref->static_cells() << " room cells of " << ref->cols * ref->rows
+                << " (" << depth_ref_from << ")\n";
+      GPOS_ASSIGN_OR_RETURN(calib::DepthScaleMonitor m, calib::DepthScaleMonitor::Create(std::move(*ref)));
+      depth_scale = std::move(m);
+    } else {
+      std::cerr << "warning: " << depth_scale_missing << ": nothing will move\n";
+    }
+  }
+  // The camera's verdict with the depth scale's folded in.
+  std::vector<double> depth_scales;
+  int depth_scale_bad_checks = 0;
+  auto with_depth_scale = [&](workflow::CameraVerdict v) {
+    std::string why = depth_scale_missing;
+    if (depth_scale && !depth_scale->last().healthy)
+      why = depth_scale->last().reason.empty() ? "depth scale not yet verified" : depth_scale->last().reason;
+    if (!why.empty()) {
+      v.healthy = false;
+      v.reason = v.reason.empty() ? why : v.reason + "; " + why;
+    }
+    return v;
+  };
 
   std::ofstream jsonl;
   cv::VideoWriter video;
@@ -275,6 +322,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
                            {"residual_px", cal->residual_px}, {"views", cal->views}, {"accepted", cal_accepted.ok()}};
     else
       h.calibration = Json{{"source", src->description()}, {"has_T_scanner_camera", src->T_scanner_from_camera().has_value()}};
+    h.calibration["depth_reference"] = depth_scale ? Json(depth_ref_from) : Json(depth_scale_missing);
     h.config = a.confirmation.ToJson();
     if (link) h.config["table"] = link->description();
     GPOS_ASSIGN_OR_RETURN(audit, workflow::AuditLog::Open(a.out + "/audit.jsonl", clock->Now(), h));
@@ -340,7 +388,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   std::optional<Vec3d> truth_at_confirmation;     // truth surface point under the ring (scanner mm)
   std::optional<TableState> table_at_confirmation;  // the table then
   std::optional<Json> arrival;                    // final table, error
-  std::optional<Timestamp> motion_started_at, last_enable_t, fault_injected_at, manual_at;
+  std::optional<Timestamp> motion_started_at, fault_injected_at, manual_at;
   bool operator_stop_done = false, reset_done = false;
   std::optional<Timestamp> last_stop_at;
   std::vector<double> start_latency_ms, stop_latency_ms;
@@ -415,7 +463,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     } else if (d.kind == workflow::Decision::Kind::kStop) {
       const control::GateStopCause cause = CauseOfWorkflowStop(d.reason);
       Timestamp since = now;
-      if (cause == control::GateStopCause::kEnableLost && last_enable_t) since = *last_enable_t;
+      // Rule 14 counts from the last frame that kept the enable, as the workflow judged it (the
+      // confirming track at >= enable_ok_threshold, the hysteresis below the OK threshold).
+      if (cause == control::GateStopCause::kEnableLost) since = fsm.last_enable_time();
       if (cause == control::GateStopCause::kOperatorStop && a.operator_stop_at_s >= 0)
         since = Timestamp::FromSeconds(a.operator_stop_at_s);
       std::string why = d.reason;
@@ -471,7 +521,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   std::string last_camera_reason = "no frames yet";
   std::function<void(Timestamp)> heartbeat = [&](Timestamp k) {
     last_tick = k;
-    const workflow::CameraVerdict v = camera_health.Check(k);
+    const workflow::CameraVerdict v = with_depth_scale(camera_health.Check(k));
     camera_why = v.reason;
     frame_wall = std::chrono::steady_clock::now();
     if (link) {
@@ -509,8 +559,13 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     }
     if (virtual_time) virtual_clock.Set(now);
     const double t = frame.timestamp.seconds();
-    const workflow::CameraVerdict verdict = camera_health.OnFrame(
-        {frame.id, frame.timestamp, faulty ? faulty->last_depth_capture() : std::nullopt, now, io::FrameFingerprint(frame)});
+    if (depth_scale) {
+      const calib::DepthScaleVerdict dv = depth_scale->OnFrame(frame.depth);
+      if (dv.estimate.valid) depth_scales.push_back(dv.estimate.scale);
+      depth_scale_bad_checks += !dv.estimate.ok;
+    }
+    const workflow::CameraVerdict verdict = with_depth_scale(camera_health.OnFrame(
+        {frame.id, frame.timestamp, faulty ? faulty->last_depth_capture() : std::nullopt, now, io::FrameFingerprint(frame)}));
     const bool camera_healthy = verdict.healthy;
     camera_why = verdict.reason;
     // A new spell when the camera turns unhealthy or the kind of fault changes (the first word of
@@ -579,9 +634,6 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       busy_ms += r.stage_ms["total"];
       detect_ms += r.stage_ms["detect"];
       duty.Report(t, r.n_technician > 0);
-      if (fsm.request())
-        for (const pipeline::HandResult& h : r.hands)
-          if (h.track_id == fsm.request()->track_id && h.ok && h.technician) last_enable_t = frame.timestamp;
       const workflow::Decision d = fsm.Observe(ToObservation(r, camera_healthy));
       if (d.has_event("confirmed") && truth) {
         truth_at_confirmation = TruthVec(src->TruthForLastFrame(), "surface_scanner_mm");
@@ -683,6 +735,20 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       summary["truth_target_scanner_mm"] = Vec3ToJson(*truth_at_confirmation);
       summary["confirmed_target_error_mm"] = (confirmed->target_scanner_mm - *truth_at_confirmation).norm();
     }
+  }
+  {
+    Json ds = {{"reference", depth_scale ? Json(depth_ref_from) : Json(nullptr)},
+               {"checks", depth_scale ? n : 0}, {"bad_checks", depth_scale_bad_checks}};
+    if (!depth_scale_missing.empty()) ds["missing"] = depth_scale_missing;
+    if (depth_scale) ds["room_cells"] = depth_scale->reference().static_cells();
+    if (!depth_scales.empty()) {
+      std::vector<double> sc = depth_scales;
+      std::sort(sc.begin(), sc.end());
+      ds["scale_median"] = sc[sc.size() / 2];
+      ds["scale_min"] = sc.front();
+      ds["scale_max"] = sc.back();
+    }
+    summary["depth_scale"] = ds;
   }
   summary["table"] = link ? link->description() : std::string("none");
   summary["motions"] = motions;

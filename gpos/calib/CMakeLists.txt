@@ -11,3 +11,6 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   target_compile_options(gpos_fuzz_calibration_file PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(gpos_fuzz_calibration_file PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()
+
+# Google Benchmark: the per-frame depth-scale check -> build/bin/gpos_bench_calib.
+gpos_add_benchmark(gpos_bench_calib SRCS depth_reference_bench.cc DEPS gpos_calib benchmark::benchmark_main)

@@ -23,19 +23,25 @@ std::string Fixed3(double v) {
 
 // Median of the valid pixels of cell (cx, cy), or 0 when fewer than min_fraction are valid.
 // `buf` is scratch.
-uint16_t CellDepth(const cv::Mat& d, int cell, int cx, int cy, double min_fraction, std::vector<uint16_t>& buf) {
+// step > 1: every step-th pixel in x and y only (from the cell's corner).
+uint16_t CellDepth(const cv::Mat& d, int cell, int cx, int cy, double min_fraction, std::vector<uint16_t>& buf,
+                   int step = 1) {
   const int x0 = cx * cell, y0 = cy * cell, x1 = std::min(d.cols, x0 + cell), y1 = std::min(d.rows, y0 + cell);
   buf.clear();
-  for (int y = y0; y < y1; ++y) {
+  int total = 0;
+  for (int y = y0; y < y1; y += step) {
     const uint16_t* row = d.ptr<uint16_t>(y);
-    for (int x = x0; x < x1; ++x)
+    for (int x = x0; x < x1; x += step, ++total)
       if (row[x]) buf.push_back(row[x]);
   }
-  const int total = (x1 - x0) * (y1 - y0);
   if (buf.empty() || static_cast<double>(buf.size()) < min_fraction * total) return 0;
+  // The median (the mean of the two middle values for an even count, so that cells read from
+  // fewer pixels at run time are not biased against the reference's).
   auto mid = buf.begin() + static_cast<std::ptrdiff_t>(buf.size() / 2);
   std::nth_element(buf.begin(), mid, buf.end());
-  return *mid;
+  if (buf.size() % 2) return *mid;
+  const uint16_t lower = *std::max_element(buf.begin(), mid);
+  return static_cast<uint16_t>((static_cast<int>(lower) + *mid + 1) / 2);
 }
 
 Status CheckDepthImage(const cv::Mat& d, const std::string& what) {
@@ -48,6 +54,8 @@ Status CheckDepthImage(const cv::Mat& d, const std::string& what) {
 
 Status DepthReferenceOptions::Validate() const {
   if (cell_px < 2 || cell_px > 64) return InvalidArgumentError("depth reference: cell_px must be in [2, 64], got " + std::to_string(cell_px));
+  if (sample_step < 1 || sample_step > cell_px)
+    return InvalidArgumentError("depth reference: sample_step must be in [1, cell_px], got " + std::to_string(sample_step));
   if (!(min_valid_fraction > 0 && min_valid_fraction <= 1))
     return InvalidArgumentError("depth reference: min_valid_fraction must be in (0, 1]");
   if (!(static_tol_mm >= 0) || !(static_tol_rel >= 0) || !std::isfinite(static_tol_mm) || !std::isfinite(static_tol_rel))
@@ -82,7 +90,7 @@ Json DepthReference::ToJson() const {
     }
     rows_j.push_back(line);
   }
-  return Json{{"width_px", width_px}, {"height_px", height_px}, {"cell_px", cell_px}, {"cols", cols},
+  return Json{{"width_px", width_px}, {"height_px", height_px}, {"cell_px", cell_px}, {"sample_step", sample_step}, {"cols", cols},
               {"rows", rows},         {"views", views},         {"static_cells", static_cells()}, {"mm_rows", rows_j}};
 }
 
@@ -96,7 +104,8 @@ StatusOr<DepthReference> DepthReferenceFromJson(const Json& j, const std::string
     int lo, hi;
   };
   for (const IntKey& k : {IntKey{"width_px", &r.width_px, 1, 100000}, IntKey{"height_px", &r.height_px, 1, 100000},
-                          IntKey{"cell_px", &r.cell_px, 2, 64}, IntKey{"cols", &r.cols, 1, 100000},
+                          IntKey{"cell_px", &r.cell_px, 2, 64}, IntKey{"sample_step", &r.sample_step, 1, 64},
+                          IntKey{"cols", &r.cols, 1, 100000},
                           IntKey{"rows", &r.rows, 1, 100000}, IntKey{"views", &r.views, 2, 100000}}) {
     if (!j.contains(k.key)) return InvalidArgumentError(w + ": missing key \"" + k.key + "\"");
     if (!j[k.key].is_number_integer()) return InvalidArgumentError(w + ": \"" + k.key + "\" must be an integer");
@@ -106,6 +115,9 @@ StatusOr<DepthReference> DepthReferenceFromJson(const Json& j, const std::string
                                   std::to_string(k.hi) + "], got " + std::to_string(v));
     *k.out = static_cast<int>(v);
   }
+  if (r.sample_step > r.cell_px)
+    return InvalidArgumentError(w + ": \"sample_step\" " + std::to_string(r.sample_step) + " > \"cell_px\" " +
+                                std::to_string(r.cell_px));
   if (r.cols != (r.width_px + r.cell_px - 1) / r.cell_px || r.rows != (r.height_px + r.cell_px - 1) / r.cell_px)
     return InvalidArgumentError(w + ": cols x rows " + std::to_string(r.cols) + "x" + std::to_string(r.rows) +
                                 " do not tile a " + std::to_string(r.width_px) + "x" + std::to_string(r.height_px) +
@@ -154,6 +166,7 @@ StatusOr<DepthReference> BuildDepthReference(const std::vector<cv::Mat>& views, 
   r.width_px = views[0].cols;
   r.height_px = views[0].rows;
   r.cell_px = o.cell_px;
+  r.sample_step = o.sample_step;
   r.cols = (r.width_px + o.cell_px - 1) / o.cell_px;
   r.rows = (r.height_px + o.cell_px - 1) / o.cell_px;
   r.views = static_cast<int>(views.size());
@@ -163,7 +176,7 @@ StatusOr<DepthReference> BuildDepthReference(const std::vector<cv::Mat>& views, 
     for (int cx = 0; cx < r.cols; ++cx) {
       bool all = true;
       for (size_t v = 0; v < views.size() && all; ++v) {
-        per_view[v] = CellDepth(views[v], o.cell_px, cx, cy, o.min_valid_fraction, buf);
+        per_view[v] = CellDepth(views[v], o.cell_px, cx, cy, o.min_valid_fraction, buf, o.sample_step);
         all = per_view[v] != 0;
       }
       if (!all) continue;
@@ -206,7 +219,7 @@ DepthScaleEstimate EstimateDepthScale(const cv::Mat& d, const DepthReference& re
     for (int cx = 0; cx < ref.cols; ++cx) {
       const uint16_t rm = ref.mm[static_cast<size_t>(cy) * ref.cols + cx];
       if (!rm) continue;
-      const uint16_t m = CellDepth(d, ref.cell_px, cx, cy, o.min_valid_fraction, buf);
+      const uint16_t m = CellDepth(d, ref.cell_px, cx, cy, o.min_valid_fraction, buf, ref.sample_step);
       if (m) ratio.push_back(static_cast<double>(m) / rm);
     }
   e.n_cells = static_cast<int>(ratio.size());

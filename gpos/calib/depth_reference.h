@@ -51,6 +51,10 @@ namespace gpos::calib {
 
 struct DepthReferenceOptions {
   int cell_px = 8;               // cell side, px; in [2, 64]
+  // A cell's depth from every sample_step-th pixel in x and y (2: 16 of 64), here and in every
+  // check against this reference (the same pixels: a depth gradient inside a cell cannot bias the
+  // ratio). In [1, cell_px].
+  int sample_step = 2;
   double min_valid_fraction = 0.5;  // a cell's depth needs this share of its pixels valid
   double static_tol_mm = 8.0;    // views agree within max(static_tol_mm, static_tol_rel x depth)
   double static_tol_rel = 0.004;
@@ -60,11 +64,12 @@ struct DepthReferenceOptions {
 struct DepthReference {
   int width_px = 0, height_px = 0;  // the depth images it was built from
   int cell_px = 8;
+  int sample_step = 2;              // DepthReferenceOptions::sample_step, used by every check
   int cols = 0, rows = 0;           // ceil(width / cell), ceil(height / cell)
   int views = 0;                    // views it was built from
   std::vector<uint16_t> mm;         // rows x cols, row-major; 0 = not a room (static) cell
   int static_cells() const;
-  // {"width_px", "height_px", "cell_px", "cols", "rows", "views", "static_cells",
+  // {"width_px", "height_px", "cell_px", "sample_step", "cols", "rows", "views", "static_cells",
   //  "mm_rows": ["2481 2483 0 ...", ...]} (one string of cols integers per row of cells).
   Json ToJson() const;
 };

@@ -73,8 +73,11 @@ TEST(DepthScale, HealthyCameraPassesWithPeopleNoiseAndHoles) {
   // A person standing over a third of the floor (nearer by a varying amount), and holes.
   for (int y = 60; y < kH; ++y)
     for (int x = 0; x < 70; ++x) d.at<uint16_t>(y, x) = static_cast<uint16_t>(900 + 5 * x + 3 * y);
-  for (int y = 16; y < 40; ++y)
-    for (int x = 0; x < kW; x += 2) d.at<uint16_t>(y, x) = 0;
+  std::mt19937 rng(3);
+  std::bernoulli_distribution hole(0.35);
+  for (int y = 0; y < 60; ++y)
+    for (int x = 0; x < kW; ++x)
+      if (hole(rng)) d.at<uint16_t>(y, x) = 0;
   const DepthScaleEstimate e = EstimateDepthScale(d, r);
   EXPECT_TRUE(e.ok) << e.reason;
   EXPECT_NEAR(e.scale, 1.0, 0.002);

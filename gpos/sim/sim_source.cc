@@ -1,8 +1,12 @@
 // gpos/sim/sim_source.cc
 #include "gpos/sim/sim_source.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+
+#include "gpos/sim/rng.h"
+#include "gpos/sim/twin.h"
 
 namespace gpos::sim {
 
@@ -40,6 +44,28 @@ StatusOr<std::optional<Frame>> SimFrameSource::Next() {
   SimFrame f = player_->Render(next_++, table_, threads_);
   last_truth_ = f.truth.ToJson();
   return std::optional<Frame>(std::move(f.frame));
+}
+
+std::vector<cv::Mat> SimFrameSource::RenderRoomDepthViews(int n) const {
+  SceneSpec s = player_->base_spec();
+  s.room.empty_table = true;
+  s.room.clutter.clear();
+  s.room.panel.reset();
+  s.technicians.clear();
+  s.ok_technician = -1;
+  const TableState t0 = player_->initial_table();
+  Rng base(seed_ ^ 0x5eedf00dULL);
+  std::vector<cv::Mat> out;
+  for (int i = 0; i < n; ++i) {
+    s.room.table = t0;
+    s.room.table.position_mm = std::max(-1500.0, t0.position_mm - 500.0 * i);
+    s.room.table.height_mm = std::clamp(t0.height_mm + (i % 2 ? 150.0 : -150.0) * (i > 0), -600.0, -100.0);
+    Rng sensor = base.Fork(static_cast<uint64_t>(i));
+    out.push_back(RenderSimFrame(s, static_cast<FrameId>(i), Timestamp{static_cast<int64_t>(i) * 1000000}, sensor,
+                                 threads_)
+                      .frame.depth);
+  }
+  return out;
 }
 
 std::string SimFrameSource::description() const {

@@ -10,6 +10,8 @@
 #pragma once
 
 #include <memory>
+#include <opencv2/core.hpp>
+#include <vector>
 
 #include "gpos/io/frame_source.h"
 #include "gpos/sim/scenario.h"
@@ -32,6 +34,12 @@ class SimFrameSource : public io::FrameSource {
   std::optional<Json> TruthForLastFrame() const override { return last_truth_; }
 
   void SetTable(const TableState& t) { table_ = t; }
+  // The installer's views of this scenario's room for the depth-scale reference
+  // (calib/depth_reference.h), as `gpos calibrate` takes them: the room with nobody in it and an
+  // empty table at `n` table states (the scenario's first, then alternately 500 mm further out and
+  // 150 mm higher / lower; within the travel), through the same depth sensor model, with sensor noise
+  // of their own. CV_16UC1 mm, one per state.
+  std::vector<cv::Mat> RenderRoomDepthViews(int n = 3) const;
   const ScenarioPlayer& player() const { return *player_; }
 
  private:

@@ -203,6 +203,9 @@ class ConfirmationMachine {
   std::optional<int64_t> track() const;
   // The current (or last) request: set at confirmation, cleared by Reset.
   const std::optional<MotionRequest>& request() const { return request_; }
+  // Hold mode, after confirmation: the capture time of the last frame that kept the enable (the
+  // confirming track at >= enable_ok_threshold), from which rule 14's 250 ms are counted.
+  Timestamp last_enable_time() const { return last_enable_t_; }
   const ConfirmationOptions& options() const { return options_; }
 
  private:

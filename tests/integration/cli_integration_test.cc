@@ -184,11 +184,19 @@ TEST(CliTest, CalibrateAndCheck) {
   auto j = gpos::ReadJsonFile(calib);
   ASSERT_TRUE(j.ok());
   EXPECT_LT((*j)["residual_mm"].get<double>(), 2.0);
+  // The room's depth for the depth-scale check: most cells are room, the table's are not.
+  EXPECT_THAT(r.out, HasSubstr("depth reference: "));
+  ASSERT_TRUE(j->contains("depth_reference")) << r.out;
+  const int room = (*j)["depth_reference"]["static_cells"].get<int>(),
+            cells = (*j)["depth_reference"]["cols"].get<int>() * (*j)["depth_reference"]["rows"].get<int>();
+  EXPECT_GT(room, cells / 2);
+  EXPECT_LT(room, cells);
   r = Gpos("simulate calibration --seed 1 --tables=-600:-300 --out " + dir.str() + "/same");
   ASSERT_EQ(r.code, 0) << r.out;
   r = Gpos("calibrate --check --calib " + calib + " --views " + dir.str() + "/same");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("check passed"));
+  EXPECT_THAT(r.out, HasSubstr("depth scale against the room: 1.00"));
   r = Gpos("simulate calibration --seed 1 --tables=-600:-300 --camera-shift-mm 3,0,0 --out " + dir.str() + "/moved");
   ASSERT_EQ(r.code, 0) << r.out;
   r = Gpos("calibrate --check --calib " + calib + " --views " + dir.str() + "/moved");

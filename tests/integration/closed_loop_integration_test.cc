@@ -125,6 +125,36 @@ TEST(ClosedLoopTest, FrozenCameraDuringTheMotionStopsTheTable) {
   ASSERT_GE(s["camera_unhealthy"].size(), 1u);
 }
 
+// The depth camera's scale drifts by +3 % during the motion (SAFETY.md fault matrix: 2-5 % scale
+// bias): the room seen through it no longer matches the reference, the camera turns unhealthy
+// within 3 checks and the table stops with that cause.
+TEST(ClosedLoopTest, DepthScaleBiasDuringTheMotionStopsTheTable) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault bias@6.5:3%", dir.str());
+  ASSERT_TRUE(Completed(r));
+  const Json& s = r.summary;
+  EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
+  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
+  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
+  EXPECT_THAT(s["stops"][0]["reason"].get<std::string>(), HasSubstr("depth scale 1.03"));
+  EXPECT_LE(s["stops"][0]["t_s"].get<double>(), 6.5 + 0.1);
+  EXPECT_EQ(s["arrivals"].get<int>(), 0);
+  EXPECT_GT(s["depth_scale"]["room_cells"].get<int>(), 1000);
+  EXPECT_NEAR(s["depth_scale"]["scale_median"].get<double>(), 1.0, 0.002);  // before the fault
+}
+
+// A camera whose depth scale is 2 % short from the start never lets anything start.
+TEST(ClosedLoopTest, DepthScaleBiasFromTheStartNeverMoves) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault bias@0:-2%", dir.str());
+  ASSERT_TRUE(Completed(r));
+  const Json& s = r.summary;
+  EXPECT_EQ(s["motions"].get<int>(), 0) << s.dump(1);
+  EXPECT_EQ(s["depth_scale"]["bad_checks"].get<int>(), s["depth_scale"]["checks"].get<int>());
+  ASSERT_GE(s["camera_unhealthy"].size(), 1u);
+  EXPECT_THAT(s["camera_unhealthy"].back()["reason"].get<std::string>(), HasSubstr("depth scale 0.98"));
+}
+
 // The camera's clock steps back 0.5 s during the motion: the run goes on (the pipeline skips the
 // frames that do not advance), the monitor flags it and the table stops with that cause.
 TEST(ClosedLoopTest, CameraTimestampsGoingBackStopTheTable) {
