@@ -67,7 +67,10 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
   if (a.positive < 0 || a.negative < 0 || a.probes < 0)
     return InvalidArgumentError("bench scenarios: --positive, --negative and --stop-probes must be >= 0");
   std::vector<std::string> pos, neg;
-  for (const sim::ScenarioInfo& s : sim::ScenarioCatalog()) (s.expected_motions == 1 ? pos : neg).push_back(s.name);
+  for (const sim::ScenarioInfo& s : sim::ScenarioCatalog()) {
+    if (s.expected_outcome == "stop") continue;  // a stop case (bore_reach): gpos bench faults
+    (s.expected_motions == 1 ? pos : neg).push_back(s.name);
+  }
   struct Plan {
     std::string kind, scenario;
     uint64_t seed;
@@ -235,6 +238,7 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
       {"depth scale bias +3 %", "--camera-fault bias@0:3%", "no_motion"},
       {"depth scale bias -2 %", "--camera-fault bias@0:-2%", "no_motion"},
       {"depth scale bias +5 % in the motion", "--camera-fault bias@6.5:5%", "stop"},
+      {"technician hand in the bore-entry zone in the motion", "--source sim:bore_reach?seed=3", "stop"},
       {"table stall", "--table-fault stall --table-fault-after 1", "stop"},
       {"table wrong direction", "--table-fault wrong_direction --table-fault-after 1", "stop"},
       {"table overspeed", "--table-fault overspeed --table-fault-after 1", "stop"},
@@ -268,6 +272,7 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
       else if (k == "--table-fault-after" && in >> v) ra.table_fault_after_s = std::stod(v);
       else if (k == "--manual-input-after" && in >> v) ra.manual_input_after_s = std::stod(v);
       else if (k == "--operator-stop-at" && in >> v) ra.operator_stop_at_s = std::stod(v);
+      else if (k == "--source" && in >> v) ra.source = v;
     }
     GPOS_ASSIGN_OR_RETURN(Json j, RunPipelineOnSource(ra));
     const int motions = j["motions"].get<int>(), arrivals = j["arrivals"].get<int>();

@@ -47,6 +47,14 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--light-file", a.light_file, "write the warning light's state (off, pending, warning, moving, stopped, "
                                                 "fault) to this file on every change");
   cmd->add_option("--calib", a.calib, "calibration file (gpos calibrate); default: the source's own transform");
+  cmd->add_option("--bore-radius-mm", a.bore_zone.radius_mm,
+                  "bore-entry zone (SAFETY 15): the bore's radius, mm (the twin's room sets its own)")
+      ->capture_default_str();
+  cmd->add_option("--bore-zone-margin-mm", a.bore_zone.margin_mm, "bore-entry zone: radial margin around the bore, mm")
+      ->capture_default_str();
+  cmd->add_option("--bore-zone-front-mm", a.bore_zone.front_mm,
+                  "bore-entry zone: how far in front of the gantry face it starts, mm (the face: the table's limits)")
+      ->capture_default_str();
   static std::string enable = "hold";
   cmd->add_option("--enable", enable, "motion enable: hold (keep the OK during the motion) | trigger")->capture_default_str();
   cmd->add_option("--hold", a.confirmation.hold_s, "confirmation dwell, s")->capture_default_str();

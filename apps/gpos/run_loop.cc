@@ -24,6 +24,7 @@
 #include "gpos/io/fault_source.h"
 #include "gpos/io/frame_fingerprint.h"
 #include "gpos/io/frame_source.h"
+#include "gpos/pipeline/bore_zone.h"
 #include "gpos/pipeline/draw.h"
 #include "gpos/pipeline/latest_frame.h"
 #include "gpos/workflow/audit_log.h"
@@ -112,6 +113,7 @@ double WallMs(std::chrono::steady_clock::time_point a, std::chrono::steady_clock
 control::GateStopCause CauseOfWorkflowStop(const std::string& reason) {
   if (reason == "operator stop") return control::GateStopCause::kOperatorStop;
   if (reason == "enable lost") return control::GateStopCause::kEnableLost;
+  if (reason.rfind("hand in the bore-entry zone", 0) == 0) return control::GateStopCause::kHandInBoreZone;
   // The camera's own faults (rule 11), as the workflow words them: "camera unhealthy", "camera
   // stale", "timestamp not increasing", "frame id not increasing".
   if (reason.rfind("camera", 0) == 0 || reason.find("not increasing") != std::string::npos)
@@ -295,6 +297,19 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     return InvalidArgumentError("--table-fault / --manual-input-after need --table sim");
   }
 
+  // The bore-entry zone (SAFETY 15, pipeline/bore_zone.h): the gantry face from the table's own
+  // limits once it has reported them (the twin's room otherwise), the bore radius from the twin's
+  // room or --bore-radius-mm.
+  pipeline::BoreZone bore = a.bore_zone;
+  if (twin) {
+    bore.face_z_mm = twin->player().base_spec().room.gantry_face_z_m * 1e3;
+    bore.radius_mm = twin->player().base_spec().room.bore_radius_m * 1e3;
+  }
+  GPOS_RETURN_IF_ERROR(bore.Validate());
+  const PinholeCamera& zone_camera = cal ? cal->camera : src->camera();
+  const std::optional<Isometry3d> zone_T = cal ? std::optional<Isometry3d>(cal->T_scanner_camera) : src->T_scanner_from_camera();
+  int bore_frames = 0;  // processed frames with a technician hand in the zone
+  Json bore_first = nullptr;
   GPOS_ASSIGN_OR_RETURN(workflow::DutyCycle duty, workflow::DutyCycle::Create(a.duty));
   GPOS_ASSIGN_OR_RETURN(workflow::ConfirmationMachine fsm, workflow::ConfirmationMachine::Create(a.confirmation));
   PrintSink print_sink(a.quiet);
@@ -640,6 +655,20 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
         table_at_confirmation = frame.table;
       }
       act(d, now);
+      // A technician hand in the bore-entry zone while the table moves or is about to: stop at once
+      // (or never start), latched like any stop (SAFETY 15, 17).
+      if (link && (fsm.state() == workflow::State::kWarning || fsm.state() == workflow::State::kMoving)) {
+        if (link->gate().last_status()) bore.face_z_mm = link->gate().last_status()->limits.bore_face_mm;
+        const pipeline::BoreZoneCheck bz = pipeline::CheckBoreZone(r, frame.depth, zone_camera, zone_T, bore);
+        if (!bz.intrusions.empty()) {
+          ++bore_frames;
+          if (bore_first.is_null())
+            bore_first = Json{{"t_s", now.seconds()}, {"frame", frame.id}, {"what", bz.Describe()},
+                              {"point_scanner_mm", Vec3ToJson(bz.intrusions[0].point_scanner_mm)},
+                              {"state", fsm.state_name()}};
+          act(fsm.Cancel(now, "hand in the bore-entry zone: " + bz.Describe()), now);
+        }
+      }
     } else {
       last_processed_t = frame.timestamp;
       r = pipe->Skip(frame);
@@ -750,6 +779,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     }
     summary["depth_scale"] = ds;
   }
+  summary["bore_zone"] = {{"face_z_mm", bore.face_z_mm}, {"radius_mm", bore.radius_mm}, {"margin_mm", bore.margin_mm},
+                          {"front_mm", bore.front_mm}, {"inside_mm", bore.inside_mm},
+                          {"intrusion_frames", bore_frames}, {"first_intrusion", bore_first}};
   summary["table"] = link ? link->description() : std::string("none");
   summary["motions"] = motions;
   summary["arrivals"] = arrivals;

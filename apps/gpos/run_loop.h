@@ -32,6 +32,7 @@
 #include "gpos/core/status.h"
 #include "gpos/control/motion_gate.h"
 #include "gpos/control/table_model.h"
+#include "gpos/pipeline/bore_zone.h"
 #include "gpos/pipeline/pipeline.h"
 #include "gpos/sim/scenario.h"
 #include "gpos/workflow/camera_health.h"
@@ -64,6 +65,7 @@ struct RunArgs {
   control::TableModelOptions sim_model;  // "sim" only
   std::string software = "gpos run";     // for the audit header
   workflow::CameraHealthOptions camera;  // SAFETY 11
+  pipeline::BoreZone bore_zone;          // SAFETY 15 (face and radius: the table's / the twin's room)
   // Prompts (events.h): a sound command template run on pending, confirmed, warning, moving,
   // done, cancelled, stop and fault ("espeak-ng '{text}'"; "" = none), and a light file.
   std::string sound_command;

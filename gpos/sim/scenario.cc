@@ -62,6 +62,10 @@ const std::vector<ScenarioInfo>& ScenarioCatalog() {
        "(confirmation restarts, then completes)",
        1, "move", false},
       {"dark_room", "ok_hold in a dark room (sensor gain, noise)", 1, "move", false},
+      {"bore_reach",
+       "a technician holds OK over the coil for 9 s (hold-to-run); 1.3 s into the table motion the other "
+       "technician reaches into the bore entry for 1.5 s (the table must stop: SAFETY 15)",
+       1, "stop", false},
       {"idle", "no technician in view for 10 s; the patient lies still (duty-cycle reference)", 0, "none", false},
   };
   return kCatalog;
@@ -96,7 +100,7 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     intent.technician_gesture = Gesture::kRelaxed;
   } else if (name == "coil_adjust") {
     intent.technician_gesture = Gesture::kHolding;
-  } else if (name == "two_technicians" || name == "partial_occlusion") {
+  } else if (name == "two_technicians" || name == "partial_occlusion" || name == "bore_reach") {
     intent.technicians = 2;
     intent.technician_ok = true;
   } else if (name == "two_ok") {
@@ -125,6 +129,7 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     double hold = 4.0;
     if (name == "ok_short") hold = 2.0;
     if (name == "partial_occlusion") hold = 5.5;
+    if (name == "bore_reach") hold = 9.0;
     if (options.hold_s > 0) hold = options.hold_s;
     Gesture g = Gesture::kOk;
     if (name == "almost_ok") {
@@ -167,6 +172,33 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
                  {t0, Gesture::kStop, W},
                  {t0 + 0.6, Gesture::kStop, W},
                  {t0 + 1.1, Gesture::kRelaxed, std::nullopt}});
+    }
+    if (name == "bore_reach" && s.technicians.size() >= 2) {
+      // The other technician steps to the gantry and reaches, palm open, into the space in front of
+      // the bore face, above the patient, 1.3 s after the motion starts (the motion starts ~1.0 s
+      // after the 3 s confirmation; SAFETY 15's bore-entry zone).
+      PersonSpec& t1 = s.technicians[1];
+      const double side = t1.feet.x() >= 0 ? 1.0 : -1.0;
+      const RoomLayout L = ComputeLayout(s);
+      const double face = s.room.gantry_face_z_m;
+      const Vec3d reach(side * rng.Uniform(0.05, 0.2), L.table_max.y() + rng.Uniform(0.25, 0.35),
+                        face - rng.Uniform(0.06, 0.14));
+      t1.feet = Vec3d(side * rng.Uniform(0.70, 0.80), t1.feet.y(), face - rng.Uniform(0.30, 0.40));
+      const Vec3d dir = reach - t1.feet;
+      t1.yaw_rad = std::atan2(dir.x(), dir.z());
+      const int reach_side = 1;
+      HandSpec& h = t1.hands[reach_side];
+      h.gesture = Gesture::kRelaxed;
+      const HandPose palm = MakeGesturePose(Gesture::kPalm, h.shape, rng, 0.5);
+      const Isometry3d W = OkWristPose(h.shape, palm, reach, s.room.T_scanner_from_camera.translation(),
+                                       std::atan2(-side, 0.3), rng.Normal(0, 0.2));
+      const double t0 = hold_start + 3.0 + 1.0 + 1.3;  // confirmation, warning, 1.3 s of motion
+      add_track(1, reach_side,
+                {{0.0, Gesture::kRelaxed, std::nullopt},
+                 {t0 - 0.8, Gesture::kRelaxed, std::nullopt},
+                 {t0, Gesture::kPalm, W},
+                 {t0 + 1.5, Gesture::kPalm, W},
+                 {t0 + 2.3, Gesture::kRelaxed, std::nullopt}});
     }
   } else if (options.hold_s > 0) {
     return InvalidArgumentError("scenario " + name + ": has no technician OK hold to lengthen (hold=" +

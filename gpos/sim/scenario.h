@@ -48,7 +48,7 @@ struct HandTrack {
 struct ScenarioOptions {
   // The confirming technician's OK hold in seconds (0: the scenario's own, e.g. 4.0 s for ok_hold).
   // Only for the scenarios with a technician OK or almost-OK hold (ok_hold, ok_short, dark_room, almost_ok,
-  // two_technicians, two_ok, partial_occlusion); hold-to-run (SAFETY 14) needs the hand to stay
+  // two_technicians, two_ok, partial_occlusion, bore_reach); hold-to-run (SAFETY 14) needs the hand to stay
   // through the whole table motion.
   double hold_s = 0;
 };

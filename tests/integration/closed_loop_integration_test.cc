@@ -146,13 +146,35 @@ TEST(ClosedLoopTest, DepthScaleBiasDuringTheMotionStopsTheTable) {
 // A camera whose depth scale is 2 % short from the start never lets anything start.
 TEST(ClosedLoopTest, DepthScaleBiasFromTheStartNeverMoves) {
   TempDir dir;
-  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault bias@0:-2%", dir.str());
+  // 200 frames (6.7 s): without the fault the motion starts at 6.0 s.
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --camera-fault bias@0:-2% --limit 200", dir.str());
   ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 0) << s.dump(1);
   EXPECT_EQ(s["depth_scale"]["bad_checks"].get<int>(), s["depth_scale"]["checks"].get<int>());
   ASSERT_GE(s["camera_unhealthy"].size(), 1u);
   EXPECT_THAT(s["camera_unhealthy"].back()["reason"].get<std::string>(), HasSubstr("depth scale 0.98"));
+}
+
+// SAFETY 15: 1 s into the motion the second technician reaches towards the bore (bore_reach,
+// seed 3: confirmed at 4.87 s, moving from 5.9 s); the hand is found in the bore-entry zone and the
+// table stops with that cause, latched (no arrival). 240 frames (8 s) are enough.
+TEST(ClosedLoopTest, HandInTheBoreEntryZoneStopsTheTable) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:bore_reach?seed=3' --limit 240", dir.str());
+  ASSERT_TRUE(Completed(r));
+  const Json& s = r.summary;
+  EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
+  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
+  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "hand_in_bore_zone") << s["stops"].dump(1);
+  EXPECT_TRUE(s["stops"][0]["while_moving"].get<bool>());
+  EXPECT_THAT(s["stops"][0]["reason"].get<std::string>(), HasSubstr("in the bore-entry zone at"));
+  EXPECT_EQ(s["arrivals"].get<int>(), 0);
+  ASSERT_FALSE(s["bore_zone"]["first_intrusion"].is_null());
+  EXPECT_LT(s["bore_zone"]["first_intrusion"]["t_s"].get<double>(), 7.1);  // before the reach ends
+  const Json& last = s["events"].back();
+  EXPECT_EQ(last["kind"].get<std::string>(), "cancelled");
+  EXPECT_THAT(last["reason"].get<std::string>(), HasSubstr("hand in the bore-entry zone"));
 }
 
 // The camera's clock steps back 0.5 s during the motion: the run goes on (the pipeline skips the
