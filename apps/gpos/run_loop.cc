@@ -304,6 +304,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   if (twin) {
     bore.face_z_mm = twin->player().base_spec().room.gantry_face_z_m * 1e3;
     bore.radius_mm = twin->player().base_spec().room.bore_radius_m * 1e3;
+    bore.table_half_width_mm = twin->player().base_spec().room.table_width_m * 0.5e3 + 50.0;
   }
   GPOS_RETURN_IF_ERROR(bore.Validate());
   const PinholeCamera& zone_camera = cal ? cal->camera : src->camera();
@@ -659,7 +660,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       // (or never start), latched like any stop (SAFETY 15, 17).
       if (link && (fsm.state() == workflow::State::kWarning || fsm.state() == workflow::State::kMoving)) {
         if (link->gate().last_status()) bore.face_z_mm = link->gate().last_status()->limits.bore_face_mm;
-        const pipeline::BoreZoneCheck bz = pipeline::CheckBoreZone(r, frame.depth, zone_camera, zone_T, bore);
+        std::optional<double> top;
+        if (link->gate().last_status()) top = link->gate().last_status()->height_mm;
+        const pipeline::BoreZoneCheck bz = pipeline::CheckBoreZone(r, frame.depth, zone_camera, zone_T, bore, top);
         if (!bz.intrusions.empty()) {
           ++bore_frames;
           if (bore_first.is_null())

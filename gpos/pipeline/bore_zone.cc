@@ -15,9 +15,14 @@ bool BoreZone::Contains(const Vec3d& p) const {
          std::hypot(p.x(), p.y()) <= radius_mm + margin_mm;
 }
 
+bool BoreZone::InLoadEnvelope(const Vec3d& p, double top) const {
+  const double above = p.y() - top;
+  return std::fabs(p.x()) <= table_half_width_mm && above >= 0 && above <= load_height_mm;
+}
+
 Status BoreZone::Validate() const {
   if (!std::isfinite(face_z_mm)) return InvalidArgumentError("bore zone: face_z_mm must be finite");
-  for (double v : {radius_mm, margin_mm, front_mm, inside_mm})
+  for (double v : {radius_mm, margin_mm, front_mm, inside_mm, table_half_width_mm, load_height_mm})
     if (!(v >= 0) || !std::isfinite(v))
       return InvalidArgumentError("bore zone: radius, margin, front and inside must be finite and >= 0");
   if (radius_mm + margin_mm <= 0 || front_mm + inside_mm <= 0)
@@ -38,7 +43,8 @@ std::string BoreZoneCheck::Describe() const {
 }
 
 BoreZoneCheck CheckBoreZone(const FrameResult& r, const cv::Mat& depth, const PinholeCamera& camera,
-                            const std::optional<Isometry3d>& T, const BoreZone& zone, const BoreZoneOptions& o) {
+                            const std::optional<Isometry3d>& T, const BoreZone& zone,
+                            std::optional<double> table_top_y_mm, const BoreZoneOptions& o) {
   BoreZoneCheck c;
   if (!T) {
     c.reason = "no calibration";
@@ -75,6 +81,10 @@ BoreZoneCheck CheckBoreZone(const FrameResult& r, const cv::Mat& depth, const Pi
     const std::optional<Vec3d> p = PixelDepthToScanner_mm(camera, *T, b.center(), buf[q]);
     if (!p) {
       ++c.hands_unlocated;
+      continue;
+    }
+    if (table_top_y_mm && zone.InLoadEnvelope(*p, *table_top_y_mm)) {
+      ++c.hands_on_table;
       continue;
     }
     ++c.hands_checked;

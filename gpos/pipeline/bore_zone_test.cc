@@ -86,7 +86,7 @@ TEST(BoreZone, ContainsIsTheCylinderInFrontOfTheFace) {
 
 TEST(BoreZone, TechnicianHandAtTheBoreIsAnIntrusion) {
   const Scene s = HandAt({100, 200, -900});
-  const BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone());
+  const BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone(), std::nullopt);
   ASSERT_TRUE(c.checked) << c.reason;
   EXPECT_EQ(c.hands_checked, 1);
   ASSERT_EQ(c.intrusions.size(), 1u);
@@ -102,7 +102,7 @@ TEST(BoreZone, TheHandsDepthIsItsNearestPartNotTheFloorBehindIt) {
   // Only 40 % of the box is hand; the floor behind it (2500 mm) would put the point 1.2 m lower,
   // far outside the zone's radius.
   const Scene s = HandAt({100, 200, -900}, true, 0.4);
-  const BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone());
+  const BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone(), std::nullopt);
   ASSERT_EQ(c.intrusions.size(), 1u);
   EXPECT_NEAR(c.intrusions[0].point_scanner_mm.y(), 200, 2);
 }
@@ -110,29 +110,46 @@ TEST(BoreZone, TheHandsDepthIsItsNearestPartNotTheFloorBehindIt) {
 TEST(BoreZone, HandsAwayFromTheBoreOrThePatientsAreNot) {
   for (const Vec3d& p : {Vec3d(0, 200, -1300), Vec3d(600, 0, -900), Vec3d(0, 600, -900)}) {
     const Scene s = HandAt(p);
-    const BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone());
+    const BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone(), std::nullopt);
     EXPECT_TRUE(c.checked);
     EXPECT_EQ(c.hands_checked, 1);
     EXPECT_TRUE(c.intrusions.empty()) << p.transpose();
     EXPECT_EQ(c.Describe(), "");
   }
   const Scene patient = HandAt({100, 200, -900}, /*technician=*/false);
-  const BoreZoneCheck c = CheckBoreZone(patient.r, patient.depth, Camera(), Pose(), Zone());
+  const BoreZoneCheck c = CheckBoreZone(patient.r, patient.depth, Camera(), Pose(), Zone(), std::nullopt);
   EXPECT_EQ(c.hands_checked, 0);
   EXPECT_TRUE(c.intrusions.empty());
+}
+
+TEST(BoreZone, HandsRidingOnTheTableAreLeftToThePatientRule) {
+  // The table top at y = -190 mm: a hand 150 mm above it and 200 mm off the axis rides into the
+  // bore with the load; beside the table (x = 350) or above the load (y = 150) it is checked.
+  const Scene on = HandAt({-200, -40, -900});
+  BoreZoneCheck c = CheckBoreZone(on.r, on.depth, Camera(), Pose(), Zone(), -190.0);
+  EXPECT_EQ(c.hands_on_table, 1);
+  EXPECT_TRUE(c.intrusions.empty());
+  // Without the table's height nothing is left out.
+  EXPECT_EQ(CheckBoreZone(on.r, on.depth, Camera(), Pose(), Zone(), std::nullopt).intrusions.size(), 1u);
+  for (const Vec3d& p : {Vec3d(350, -40, -900), Vec3d(-200, 150, -900)}) {
+    const Scene s = HandAt(p);
+    c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone(), -190.0);
+    EXPECT_EQ(c.hands_on_table, 0) << p.transpose();
+    EXPECT_EQ(c.intrusions.size(), 1u) << p.transpose();
+  }
 }
 
 TEST(BoreZone, NoDepthInTheBoxIsUnlocatedAndNoCalibrationIsUnchecked) {
   Scene s = HandAt({100, 200, -900});
   s.depth.setTo(0);
-  BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone());
+  BoreZoneCheck c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone(), std::nullopt);
   EXPECT_TRUE(c.checked);
   EXPECT_EQ(c.hands_unlocated, 1);
   EXPECT_EQ(c.hands_checked, 0);
-  c = CheckBoreZone(s.r, s.depth, Camera(), std::nullopt, Zone());
+  c = CheckBoreZone(s.r, s.depth, Camera(), std::nullopt, Zone(), std::nullopt);
   EXPECT_FALSE(c.checked);
   EXPECT_EQ(c.reason, "no calibration");
-  c = CheckBoreZone(s.r, cv::Mat(), Camera(), Pose(), Zone());
+  c = CheckBoreZone(s.r, cv::Mat(), Camera(), Pose(), Zone(), std::nullopt);
   EXPECT_FALSE(c.checked);
   EXPECT_EQ(c.reason, "no depth");
 }

@@ -64,7 +64,7 @@ const std::vector<ScenarioInfo>& ScenarioCatalog() {
       {"dark_room", "ok_hold in a dark room (sensor gain, noise)", 1, "move", false},
       {"bore_reach",
        "a technician holds OK over the coil for 9 s (hold-to-run); 1.3 s into the table motion the other "
-       "technician reaches into the bore entry for 1.5 s (the table must stop: SAFETY 15)",
+       "technician reaches into the bore entry beside the table for 1.5 s (the table must stop: SAFETY 15)",
        1, "stop", false},
       {"idle", "no technician in view for 10 s; the patient lies still (duty-cycle reference)", 0, "none", false},
   };
@@ -175,14 +175,16 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     }
     if (name == "bore_reach" && s.technicians.size() >= 2) {
       // The other technician steps to the gantry and reaches, palm open, into the space in front of
-      // the bore face, above the patient, 1.3 s after the motion starts (the motion starts ~1.0 s
+      // the bore face beside the table, 1.3 s after the motion starts (the motion starts ~1.0 s
       // after the 3 s confirmation; SAFETY 15's bore-entry zone).
       PersonSpec& t1 = s.technicians[1];
       const double side = t1.feet.x() >= 0 ? 1.0 : -1.0;
       const RoomLayout L = ComputeLayout(s);
       const double face = s.room.gantry_face_z_m;
-      const Vec3d reach(side * rng.Uniform(0.05, 0.2), L.table_max.y() + rng.Uniform(0.25, 0.35),
-                        face - rng.Uniform(0.06, 0.14));
+      // Beside the table top, at the gantry's rim: where a hand is caught between the table and the
+      // gantry.
+      const Vec3d reach(side * (0.5 * s.room.table_width_m + rng.Uniform(0.08, 0.15)),
+                        L.table_max.y() + rng.Uniform(0.05, 0.20), face - rng.Uniform(0.06, 0.14));
       t1.feet = Vec3d(side * rng.Uniform(0.70, 0.80), t1.feet.y(), face - rng.Uniform(0.30, 0.40));
       const Vec3d dir = reach - t1.feet;
       t1.yaw_rad = std::atan2(dir.x(), dir.z());
