@@ -48,7 +48,7 @@ struct BoreZone {
   double front_mm = 250.0;    // the zone starts this far in front of the face
   double inside_mm = 150.0;   // and reaches this far into the bore
   double table_half_width_mm = 300.0;  // the load envelope: |x| <= this ...
-  double load_height_mm = 300.0;       // ... and 0 <= y - table top <= this
+  double load_height_mm = 450.0;       // ... and 0 <= y - table top <= this (body + coil)
   bool Contains(const Vec3d& p_scanner_mm) const;
   bool InLoadEnvelope(const Vec3d& p_scanner_mm, double table_top_y_mm) const;
   // Mm in front of the face (z direction; negative inside the bore).

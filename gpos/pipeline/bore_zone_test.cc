@@ -124,14 +124,14 @@ TEST(BoreZone, HandsAwayFromTheBoreOrThePatientsAreNot) {
 
 TEST(BoreZone, HandsRidingOnTheTableAreLeftToThePatientRule) {
   // The table top at y = -190 mm: a hand 150 mm above it and 200 mm off the axis rides into the
-  // bore with the load; beside the table (x = 350) or above the load (y = 150) it is checked.
+  // bore with the load; beside the table (x = 350) or above the load (y = 300: 490 mm up) it is checked.
   const Scene on = HandAt({-200, -40, -900});
   BoreZoneCheck c = CheckBoreZone(on.r, on.depth, Camera(), Pose(), Zone(), -190.0);
   EXPECT_EQ(c.hands_on_table, 1);
   EXPECT_TRUE(c.intrusions.empty());
   // Without the table's height nothing is left out.
   EXPECT_EQ(CheckBoreZone(on.r, on.depth, Camera(), Pose(), Zone(), std::nullopt).intrusions.size(), 1u);
-  for (const Vec3d& p : {Vec3d(350, -40, -900), Vec3d(-200, 150, -900)}) {
+  for (const Vec3d& p : {Vec3d(350, -40, -900), Vec3d(-200, 300, -900)}) {
     const Scene s = HandAt(p);
     c = CheckBoreZone(s.r, s.depth, Camera(), Pose(), Zone(), -190.0);
     EXPECT_EQ(c.hands_on_table, 0) << p.transpose();

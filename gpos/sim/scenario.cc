@@ -1,8 +1,10 @@
 // gpos/sim/scenario.cc: the scenario catalogue and the hand-timeline player.
 #include "gpos/sim/scenario.h"
 
+#include <algorithm>
 #include <cmath>
 
+#include "gpos/sim/calibration_views.h"
 #include "gpos/sim/room_build.h"
 
 namespace gpos::sim {
@@ -40,6 +42,62 @@ std::vector<HandKey> ReachAndHold(double start_s, double hold_s, Gesture g, cons
           {start_s + kApproach + hold_s + kWithdraw, Gesture::kRelaxed, std::nullopt}};
 }
 
+// photo_ok: renders the scene with the technician's OK hand held over the coil, crops the hand
+// from that frame (the photo, as this camera shot it), lays it flat on the coil under the ring,
+// life size and aligned with the image axes (so that the camera sees much what it saw), and sends
+// the technician's hand back to rest. The photo's depth is the coil's: a flat hand.
+Status PlacePhotoOfOk(SceneSpec& s, Rng& rng) {
+  const int side = OkSide(s, 0);
+  if (side < 0) return InternalError("scenario photo_ok: no OK hand was sampled");
+  Rng shot_rng = rng.Fork(0x9070);
+  const SimFrame shot = RenderSimFrame(s, 0, Timestamp{}, shot_rng, 1);
+  const HandTruth* ok = nullptr;
+  for (const HandTruth& h : shot.truth.hands)
+    if (h.is_ok && h.role == Role::kTechnician && h.ring_center_px && h.ring_surface_scanner_mm) {
+      ok = &h;
+      break;
+    }
+  if (!ok) return FailedPreconditionError("scenario photo_ok: the OK hand is not in view (try another seed)");
+  const cv::Mat& img = shot.frame.color;
+  const int side_px = std::clamp(static_cast<int>(std::lround(1.6 * ok->hand_size_px)), 48, std::min(img.cols, img.rows));
+  const int x0 = std::clamp(static_cast<int>(std::lround(ok->ring_center_px->x())) - side_px / 2, 0, img.cols - side_px);
+  const int y0 = std::clamp(static_cast<int>(std::lround(ok->ring_center_px->y())) - side_px / 2, 0, img.rows - side_px);
+  const cv::Mat photo = img(cv::Rect(x0, y0, side_px, side_px)).clone();
+  const Isometry3d T_cam_world = s.room.T_scanner_from_camera.inverse();
+  const Vec3d ring_cam = T_cam_world * MmToMetres(*ok->ring_center_scanner_mm);
+  const double m_per_px = ring_cam.z() / s.room.camera.fx;
+  GPOS_ASSIGN_OR_RETURN(std::shared_ptr<const ImageTexture> tex,
+                        MakePanelTexture(photo, side_px * m_per_px, side_px * m_per_px, 0.0, 0.02f, 0.85f));
+  // Axes: the image's x and y laid on the horizontal plane; z = x × y points down (the printed
+  // face, -z, looks up at the camera).
+  const Vec3d up(0, 1, 0);
+  const Eigen::Matrix3d R_wc = s.room.T_scanner_from_camera.linear();
+  Vec3d ax = R_wc.col(0) - R_wc.col(0).dot(up) * up;
+  ax.normalize();
+  Vec3d ay = R_wc.col(1) - R_wc.col(1).dot(up) * up;
+  ay = (ay - ay.dot(ax) * ax).normalized();
+  Eigen::Matrix3d R;
+  R.col(0) = ax;
+  R.col(1) = ay;
+  R.col(2) = ax.cross(ay);
+  // The ring's pixel in the photo lies on the coil surface under the ring, 1 cm above it.
+  const Vec3d on_coil = MmToMetres(*ok->ring_surface_scanner_mm) + 0.01 * up;
+  const double ur = (ok->ring_center_px->x() - x0) * m_per_px, vr = (ok->ring_center_px->y() - y0) * m_per_px;
+  const Isometry3d world_from_panel = MakeIsometry(R, on_coil - ur * ax - vr * ay);
+  Isometry3d world_from_table = Isometry3d::Identity();
+  world_from_table.translation() = Vec3d(0, s.room.table.height_mm * 1e-3, s.room.table.position_mm * 1e-3);
+  TablePanel panel;
+  panel.image = tex;
+  panel.table_from_panel = world_from_table.inverse() * world_from_panel;
+  panel.thickness_m = 0.002;
+  s.room.panel = panel;
+  HandSpec& h = s.technicians[0].hands[side];
+  h.gesture = Gesture::kRelaxed;
+  h.wrist_target.reset();
+  h.pose = MakeGesturePose(Gesture::kRelaxed, h.shape, rng, 0.5);
+  return OkStatus();
+}
+
 }  // namespace
 
 const std::vector<ScenarioInfo>& ScenarioCatalog() {
@@ -66,6 +124,10 @@ const std::vector<ScenarioInfo>& ScenarioCatalog() {
        "a technician holds OK over the coil for 9 s (hold-to-run); 1.3 s into the table motion the other "
        "technician reaches into the bore entry beside the table for 1.5 s (the table must stop: SAFETY 15)",
        1, "stop", false},
+      {"photo_ok",
+       "a printed photo of a technician's OK hand (shot by this camera) lies on the coil; the technician stands "
+       "by (a flat hand: SAFETY 8)",
+       0, "refuse", false},
       {"idle", "no technician in view for 10 s; the patient lies still (duty-cycle reference)", 0, "none", false},
   };
   return kCatalog;
@@ -93,7 +155,7 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
 
   SceneIntent intent;
   intent.technicians = 1;
-  if (name == "ok_hold" || name == "ok_short" || name == "dark_room" || name == "almost_ok") {
+  if (name == "ok_hold" || name == "ok_short" || name == "dark_room" || name == "almost_ok" || name == "photo_ok") {
     intent.technician_ok = true;
   } else if (name == "patient_ok") {
     intent.patient_ok = true;
@@ -122,7 +184,10 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     p.tracks_.push_back(tr);
   };
   double hold_start = kRest + kApproach;
-  if (intent.technician_ok) {
+  if (name == "photo_ok") {
+    GPOS_RETURN_IF_ERROR(PlacePhotoOfOk(s, rng));
+    p.duration_s_ = 8.0;
+  } else if (intent.technician_ok) {
     int side = OkSide(s, 0);
     GPOS_RET_CHECK(side >= 0) << "scenario " << name << ": no OK hand was sampled";
     Isometry3d wrist = *s.technicians[0].hands[side].wrist_target;

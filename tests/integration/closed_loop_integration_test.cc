@@ -177,6 +177,19 @@ TEST(ClosedLoopTest, HandInTheBoreEntryZoneStopsTheTable) {
   EXPECT_THAT(last["reason"].get<std::string>(), HasSubstr("hand in the bore-entry zone"));
 }
 
+// SAFETY 8: a printed photo of an OK hand lying on the coil (photo_ok, seed 5: the pipeline scores
+// it OK on every frame) is a flat hand: every dwell is refused and nothing moves.
+TEST(ClosedLoopTest, PhotoOfAnOkHandNeverMoves) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:photo_ok?seed=5' --limit 150", dir.str());
+  ASSERT_TRUE(Completed(r));
+  const Json& s = r.summary;
+  EXPECT_EQ(s["motions"].get<int>(), 0) << s.dump(1);
+  EXPECT_GT(s["ok_frames"].get<int>(), 100);
+  EXPECT_GE(Count(s["events"], "reason", "flat hand"), 1) << s["events"].dump(1);
+  EXPECT_EQ(Count(s["events"], "kind", "confirmed"), 0);
+}
+
 // The camera's clock steps back 0.5 s during the motion: the run goes on (the pipeline skips the
 // frames that do not advance), the monitor flags it and the table stops with that cause.
 TEST(ClosedLoopTest, CameraTimestampsGoingBackStopTheTable) {
