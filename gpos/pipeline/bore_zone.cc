@@ -17,12 +17,12 @@ bool BoreZone::Contains(const Vec3d& p) const {
 
 bool BoreZone::InLoadEnvelope(const Vec3d& p, double top) const {
   const double above = p.y() - top;
-  return std::fabs(p.x()) <= table_half_width_mm && above >= 0 && above <= load_height_mm;
+  return std::fabs(p.x()) <= table_half_width_mm && above >= -load_below_mm && above <= load_height_mm;
 }
 
 Status BoreZone::Validate() const {
   if (!std::isfinite(face_z_mm)) return InvalidArgumentError("bore zone: face_z_mm must be finite");
-  for (double v : {radius_mm, margin_mm, front_mm, inside_mm, table_half_width_mm, load_height_mm})
+  for (double v : {radius_mm, margin_mm, front_mm, inside_mm, table_half_width_mm, load_height_mm, load_below_mm})
     if (!(v >= 0) || !std::isfinite(v))
       return InvalidArgumentError("bore zone: radius, margin, front and inside must be finite and >= 0");
   if (radius_mm + margin_mm <= 0 || front_mm + inside_mm <= 0)

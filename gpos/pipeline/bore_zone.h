@@ -8,8 +8,9 @@
 // (a cylinder around the bore axis, from front_mm in front of the gantry face to inside_mm into
 // the bore). The patient's hands are not checked (they go into the bore with the table by design;
 // their rim-pinch risk is the patient-arms rule's, not this one's); nor is any hand inside the
-// table's load envelope when the table's height is known: above the table top (y = the table's
-// reported height) by at most load_height_mm and within table_half_width_mm of the axis (x). What
+// table's load envelope when the table's height is known: from load_below_mm under the table top
+// (y = the table's reported height) to load_height_mm above it, within table_half_width_mm of the
+// axis (x). What
 // lies there rides into the bore with the table, and the detector's patient flag is least sure
 // exactly there (the patient's body half inside the bore: the twin's demo showed a patient hand
 // taken for a technician's at 88 mm from the face). A technician hand touching the patient there
@@ -48,7 +49,8 @@ struct BoreZone {
   double front_mm = 250.0;    // the zone starts this far in front of the face
   double inside_mm = 150.0;   // and reaches this far into the bore
   double table_half_width_mm = 300.0;  // the load envelope: |x| <= this ...
-  double load_height_mm = 450.0;       // ... and 0 <= y - table top <= this (body + coil)
+  double load_height_mm = 450.0;       // ... and -load_below_mm <= y - table top <= this (body + coil)
+  double load_below_mm = 100.0;        // the table top's own thickness and edges
   bool Contains(const Vec3d& p_scanner_mm) const;
   bool InLoadEnvelope(const Vec3d& p_scanner_mm, double table_top_y_mm) const;
   // Mm in front of the face (z direction; negative inside the bore).
