@@ -134,7 +134,9 @@ void AddDemoCommand(CLI::App& app) {
       std::cout << "  result:    " << (j["motions"].get<int>() == 0 ? "no motion" : "the motion did not complete") << "\n";
     }
     const int expected = player->info().expected_motions;
-    const bool as_expected = j["motions"].get<int>() == expected && j["arrivals"].get<int>() == expected;
+    // A "stop" scenario (bore_reach) expects its motion to be stopped: no arrival.
+    const int expected_arrivals = player->info().expected_outcome == "stop" ? 0 : expected;
+    const bool as_expected = j["motions"].get<int>() == expected && j["arrivals"].get<int>() == expected_arrivals;
     demo["as_expected"] = as_expected;
     std::cout << "  expected " << expected << " motion(s), made " << j["motions"].get<int>() << " (" << j["arrivals"].get<int>() << " completed)"
               << (as_expected ? ": as expected" : ": NOT as expected") << "\n"
