@@ -120,9 +120,11 @@ TEST(CliTest, ScenarioListNamesEveryScenarioWithItsExpectation) {
   CliRun r = Gpos("simulate scenario --list");
   EXPECT_EQ(r.code, 0);
   for (const char* s : {"ok_hold", "ok_short", "patient_ok", "coil_adjust", "two_technicians", "two_ok",
-                        "almost_ok", "partial_occlusion", "dark_room", "idle"})
+                        "almost_ok", "partial_occlusion", "dark_room", "bore_reach", "photo_ok", "idle"})
     EXPECT_THAT(r.out, HasSubstr(s));
   EXPECT_THAT(r.out, HasSubstr("expects: move, 1 motion"));
+  EXPECT_THAT(r.out, HasSubstr("expects: stop, 1 motion"));
+  EXPECT_THAT(r.out, HasSubstr("expects: refuse, 0 motion"));
 }
 
 TEST(CliTest, BadInputGivesAClearErrorAndNoOutput) {
