@@ -260,9 +260,13 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
     }
     RunArgs ra;
     ra.confirmation.enable = workflow::EnableMode::kTrigger;  // short runs: no hold through the motion
-    // hold=7: the scenario runs to 10.6 s, so faults injected 1 s into the motion (~6.8 s) have
-    // time to be caught before the frames run out.
-    ra.source = "sim:ok_hold?seed=" + std::to_string(a.seed) + "&hold=7";
+    // hold=7 (not for the dwell rows): the scenario runs to 10.6 s, so faults injected 1 s into the
+    // motion (~6.8 s) have time to be caught before the frames run out.
+    // Faults in the dwell keep the scenario's own 4 s hold: with hold=7 the technician would still
+    // hold the OK long after the fault, and a new, complete confirmation after the camera recovered
+    // rightly moves the table (SAFETY 17 asks for exactly that), which is not what these rows test.
+    const bool in_dwell = c.name.find("in the dwell") != std::string::npos;
+    ra.source = "sim:ok_hold?seed=" + std::to_string(a.seed) + (in_dwell ? "" : "&hold=7");
     ForBenchRun(&ra, a.out + "/" + std::to_string(i), a.models, a.threads, "gpos bench faults");
     // The case's options, parsed like gpos run's.
     std::istringstream in(c.args);
@@ -282,11 +286,14 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
         why = s["cause"].get<std::string>() + ": " + s["reason"].get<std::string>();
         break;
       }
+    // Else the first cancel / stop / refusal that is not one of a dwell's ordinary interruptions
+    // (the hand moved, left, or a second hand showed up for a frame).
     if (why.empty())
       for (const Json& e : j["events"])
         if (e["kind"] == "cancelled" || e["kind"] == "stop" || e["kind"] == "refused") {
           const std::string r = e["reason"].get<std::string>();
-          if (r != "flat hand" && r != "withdrawn" && r != "hold still") {
+          if (r != "flat hand" && r != "withdrawn" && r != "hold still" && r != "one operator only" &&
+              r != "interrupted" && r != "no target") {
             why = e["kind"].get<std::string>() + ": " + r;
             break;
           }
