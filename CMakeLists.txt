@@ -11,6 +11,7 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(GPOS_SANITIZE "Build with ASan + UBSan" OFF)
+option(GPOS_TORCH_PCH "Precompile <torch/torch.h> once for the sources that include it" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(gpos)
@@ -31,6 +32,16 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 
 enable_testing()
+include(GoogleTest)
+
+# The precompiled <torch/torch.h> (cmake/gpos.cmake, gpos_use_torch_pch): built once here with the
+# flags of every LibTorch user, reused by them.
+if(GPOS_TORCH_PCH)
+  add_library(gpos_torch_pch STATIC ${CMAKE_SOURCE_DIR}/cmake/torch_pch.cc)
+  target_link_libraries(gpos_torch_pch PUBLIC ${TORCH_LIBRARIES})
+  target_precompile_headers(gpos_torch_pch PRIVATE <torch/torch.h>)
+  gpos_apply_common(gpos_torch_pch)
+endif()
 
 # Git SHA for `gpos version`.
 execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}

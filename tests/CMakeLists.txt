@@ -3,7 +3,7 @@
 gpos_add_test(twin_dataset_integration_test SRCS integration/twin_dataset_integration_test.cc
   DEPS gpos_sim gpos_data gpos_io LABELS integration TIMEOUT 600)
 gpos_add_test(cli_integration_test SRCS integration/cli_integration_test.cc
-  DEPS gpos_core LABELS integration TIMEOUT 600)
+  DEPS gpos_core LABELS integration TIMEOUT 600 DISCOVER)
 add_dependencies(cli_integration_test gpos)
 gpos_add_test(shipped_models_test SRCS integration/shipped_models_test.cc
   DEPS gpos_detector gpos_train gpos_sim LABELS golden TIMEOUT 600)
@@ -13,5 +13,5 @@ gpos_add_test(camera_faults_integration_test SRCS integration/camera_faults_inte
   DEPS gpos_io gpos_workflow LABELS integration)
 # The whole system in the loop (gpos run --table sim on twin scenarios): stops, faults, no motion.
 gpos_add_test(closed_loop_integration_test SRCS integration/closed_loop_integration_test.cc
-  DEPS gpos_core LABELS integration TIMEOUT 900)
+  DEPS gpos_core LABELS integration TIMEOUT 300 DISCOVER)
 add_dependencies(closed_loop_integration_test gpos)

@@ -245,6 +245,9 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
       {"table frozen position feedback", "--table-fault frozen_feedback --table-fault-after 1", "stop"},
       {"table drive fault", "--table-fault drive --table-fault-after 1", "stop"},
       {"manual table input in the motion", "--manual-input-after 1", "stop"},
+      {"table link pulled in the motion", "--link-fault pull@6.8", "stop"},
+      {"table link pulled for 0.5 s in the motion", "--link-fault pull@6.8:0.5", "stop"},
+      {"table link pulled while idle", "--link-fault pull@1.0", "no_motion"},
       {"operator stop in the motion", "--operator-stop-at 7.0", "stop"},
       {"operator stop in the dwell", "--operator-stop-at 3.0", "no_motion"},
   };
@@ -275,6 +278,7 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
       else if (k == "--table-fault" && in >> v) ra.table_fault = v;
       else if (k == "--table-fault-after" && in >> v) ra.table_fault_after_s = std::stod(v);
       else if (k == "--manual-input-after" && in >> v) ra.manual_input_after_s = std::stod(v);
+      else if (k == "--link-fault" && in >> v) ra.link_fault = v;
       else if (k == "--operator-stop-at" && in >> v) ra.operator_stop_at_s = std::stod(v);
       else if (k == "--source" && in >> v) ra.source = v;
     }

@@ -69,6 +69,9 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--manual-input-after", a.manual_input_after_s,
                   "test (--table sim): manual table input this long after the motion starts, s (-1: never)")
       ->capture_default_str();
+  cmd->add_option("--link-fault", a.link_fault,
+                  "test (--table sim): the table's network cable pulled at a source time, pull@START[:DURATION] s, "
+                  "e.g. pull@6.5 (for good) or pull@6.5:1 (plugged back in after 1 s)");
   cmd->footer(
       "Examples:\n"
       "  gpos run --source sim:ok_hold --out runs/run_ok_hold\n"

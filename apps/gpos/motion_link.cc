@@ -1,8 +1,10 @@
 // apps/gpos/motion_link.cc: see the header.
 #include "apps/gpos/motion_link.h"
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "gpos/control/modbus_table_client.h"
@@ -44,6 +46,45 @@ StatusOr<std::pair<std::string, int>> ParseModbusUrl(const std::string& url) {
   if (*end != 0 || port < 1 || port > 65535)
     return InvalidArgumentError("--table: '" + url + "': the port must be 1..65535, got '" + port_s + "'");
   return std::make_pair(host, static_cast<int>(port));
+}
+
+namespace {
+
+// A finite, non-negative number of seconds ("6.5", "1"); an optional trailing "s".
+bool ParseSeconds(std::string v, double* out) {
+  if (!v.empty() && v.back() == 's') v.pop_back();
+  if (v.empty()) return false;
+  char* end = nullptr;
+  const double d = std::strtod(v.c_str(), &end);
+  if (*end != 0 || !std::isfinite(d) || d < 0) return false;
+  *out = d;
+  return true;
+}
+
+}  // namespace
+
+StatusOr<LinkFault> ParseLinkFault(const std::string& spec) {
+  const std::string usage = "expected pull@START[:DURATION] in seconds, e.g. pull@6.5 or pull@6.5:1";
+  const size_t at = spec.find('@');
+  if (at == std::string::npos) return InvalidArgumentError("--link-fault '" + spec + "': " + usage);
+  const std::string kind = spec.substr(0, at), rest = spec.substr(at + 1);
+  if (kind != "pull")
+    return InvalidArgumentError("--link-fault '" + spec + "': unknown fault '" + kind + "' (" + usage + ")");
+  const size_t colon = rest.find(':');
+  LinkFault f;
+  f.duration_s = std::numeric_limits<double>::infinity();
+  if (!ParseSeconds(rest.substr(0, colon), &f.at_s))
+    return InvalidArgumentError("--link-fault '" + spec + "': the start must be a time >= 0 (" + usage + ")");
+  if (colon != std::string::npos && (!ParseSeconds(rest.substr(colon + 1), &f.duration_s) || f.duration_s <= 0))
+    return InvalidArgumentError("--link-fault '" + spec + "': the duration must be a time > 0 (" + usage + ")");
+  return f;
+}
+
+std::string LinkFault::ToString() const {
+  std::ostringstream o;
+  o << "pull@" << at_s;
+  if (std::isfinite(duration_s)) o << ":" << duration_s;
+  return o.str();
 }
 
 StatusOr<std::unique_ptr<MotionLink>> MotionLink::Open(const MotionLinkOptions& o, const Clock* clock) {

@@ -52,6 +52,18 @@ StatusOr<std::string> ReadKeyFile(const std::string& path);
 // "modbus://127.0.0.1:1502" -> {"127.0.0.1", 1502}; a clear error otherwise.
 StatusOr<std::pair<std::string, int>> ParseModbusUrl(const std::string& url);
 
+// A link fault for fault runs on the simulated table (`--link-fault`, SAFETY.md's fault matrix,
+// "Link: pulled"): "pull@6.5" pulls the cable at the table at source time 6.5 s for the rest of
+// the run; "pull@6.5:1" plugs it back in 1 s later (ModbusTableServer::SetLinkDown).
+struct LinkFault {
+  double at_s = 0;
+  double duration_s = 0;  // +inf: never plugged back in
+  bool DownAt(double t) const { return t >= at_s && t - at_s < duration_s; }
+  std::string ToString() const;
+};
+// A clear error naming the option and the problem otherwise.
+StatusOr<LinkFault> ParseLinkFault(const std::string& spec);
+
 class MotionLink {
  public:
   static StatusOr<std::unique_ptr<MotionLink>> Open(const MotionLinkOptions& options, const Clock* clock);

@@ -274,6 +274,11 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     GPOS_ASSIGN_OR_RETURN(control::InjectedFault f, control::ParseInjectedFault(a.table_fault, "--table-fault"));
     table_fault = f;
   }
+  std::optional<LinkFault> link_fault;
+  if (!a.link_fault.empty()) {
+    GPOS_ASSIGN_OR_RETURN(LinkFault f, ParseLinkFault(a.link_fault));
+    link_fault = f;
+  }
   if (!a.table.empty()) {
     MotionLinkOptions lo;
     lo.table = a.table;
@@ -291,10 +296,10 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     GPOS_ASSIGN_OR_RETURN(link, MotionLink::Open(lo, clock));
     std::cerr << "table: " << link->description() << (virtual_time ? " (virtual time: the frames' clock)" : "")
               << "\n";
-    if ((table_fault || a.manual_input_after_s >= 0) && !link->sim_table())
-      return InvalidArgumentError("--table-fault / --manual-input-after need --table sim");
-  } else if (table_fault || a.manual_input_after_s >= 0) {
-    return InvalidArgumentError("--table-fault / --manual-input-after need --table sim");
+    if ((table_fault || link_fault || a.manual_input_after_s >= 0) && !link->sim_table())
+      return InvalidArgumentError("--table-fault / --link-fault / --manual-input-after need --table sim");
+  } else if (table_fault || link_fault || a.manual_input_after_s >= 0) {
+    return InvalidArgumentError("--table-fault / --link-fault / --manual-input-after need --table sim");
   }
 
   // The bore-entry zone (SAFETY 15, pipeline/bore_zone.h): the gantry face from the table's own
@@ -405,6 +410,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   std::optional<TableState> table_at_confirmation;  // the table then
   std::optional<Json> arrival;                    // final table, error
   std::optional<Timestamp> motion_started_at, fault_injected_at, manual_at;
+  std::optional<double> link_pulled_at_s, link_restored_at_s;  // --link-fault, source seconds
   bool operator_stop_done = false, reset_done = false;
   std::optional<Timestamp> last_stop_at;
   std::vector<double> start_latency_ms, stop_latency_ms;
@@ -606,6 +612,12 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       if (!a.quiet) std::cout << "operator: stop pressed at " << t << " s\n";
       act(fsm.OperatorStop(now), now);
     }
+    if (link && link_fault && link->sim_table() && link_fault->DownAt(t) != link->sim_table()->link_down()) {
+      const bool down = link_fault->DownAt(t);
+      link->sim_table()->SetLinkDown(down);
+      (down ? link_pulled_at_s : link_restored_at_s) = t;
+      if (!a.quiet) std::cout << "table-sim: link " << (down ? "pulled" : "plugged back in") << " at " << t << " s\n";
+    }
     if (link && motion_started_at && link->sim_table()) {
       const double since = SecondsBetween(*motion_started_at, now);
       if (table_fault && !fault_injected_at && since >= a.table_fault_after_s) {
@@ -799,14 +811,27 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       summary["lateral_offset_mm"] = (*arrival)["lateral_offset_mm"];
     }
   }
-  if (link && link->gate().last_status()) {
+  // The table's last report to the gate; the simulated table's own state when there is one (what
+  // it did after the link was lost, too: "reported" says which).
+  if (link && link->sim_table()) {
+    const control::TableStatus st = link->sim_table()->status();
+    summary["final_table"] = {{"position_mm", st.position_mm}, {"height_mm", st.height_mm},
+                              {"state", st.ToString()}, {"reported", "the simulated table itself"}};
+  } else if (link && link->gate().last_status()) {
     const control::TableStatus& st = *link->gate().last_status();
     summary["final_table"] = {{"position_mm", st.position_mm}, {"height_mm", st.height_mm},
-                              {"state", st.ToString()}};
+                              {"state", st.ToString()}, {"reported", "the table's last status read"}};
   }
   summary["latency"] = {{"start_ms", start_latency_ms}, {"stop_ms", stop_latency_ms}};
   summary["camera_unhealthy"] = camera_events;
   if (faulty) summary["camera_fault"] = io::FaultSpecToString(faulty->spec());
+  if (link_fault) {
+    Json lf = {{"spec", link_fault->ToString()}, {"pulled_at_s", nullptr}, {"restored_at_s", nullptr},
+               {"dropped_requests", link && link->sim_table() ? link->sim_table()->stats().dropped : 0}};
+    if (link_pulled_at_s) lf["pulled_at_s"] = *link_pulled_at_s;
+    if (link_restored_at_s) lf["restored_at_s"] = *link_restored_at_s;
+    summary["link_fault"] = lf;
+  }
   int64_t main_track = 0;
   int main_count = 0;
   for (const auto& [id, c] : ok_tracks)

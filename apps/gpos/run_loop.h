@@ -76,6 +76,7 @@ struct RunArgs {
   std::string table_fault;              // "sim": stall | wrong_direction | overspeed | frozen_feedback | drive
   double table_fault_after_s = 1.0;     // ... this long after the motion started
   double manual_input_after_s = -1;     // "sim": a hand on the table's manual controls
+  std::string link_fault;               // "sim": the cable pulled, "pull@6.5[:1]" (motion_link.h)
   bool reset_after_stop = false;        // a deliberate reset 2 s after any stop (tests SAFETY 17)
 };
 

@@ -331,6 +331,37 @@ TEST_F(ModbusTableIntegrationTest, LinkLossStopsTheTableAndReconnectingResumesNo
               StatusIs(StatusCode::kFailedPrecondition, HasSubstr("stop_latched")));
 }
 
+// The cable pulled at the table during a motion (SetLinkDown): the client's next request times out
+// (50 ms) and closes its link; nothing the client sends arrives, the stop included, and the table
+// stops by itself 150 ms after the last heartbeat that reached it. Plugged back in, an explicit
+// reconnection finds it stopped and latched where it braked.
+TEST_F(ModbusTableIntegrationTest, PulledCableStopsTheTableByItself) {
+  GPOS_ASSERT_OK(client_->Heartbeat());
+  auto hb = std::make_unique<Heartbeats>(client_.get());
+  GPOS_ASSERT_OK(client_->SendTarget(Target(1500.0, -170.0)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(server_->status().state, TableMotionState::kMoving);
+  server_->SetLinkDown(true);
+  EXPECT_TRUE(server_->link_down());
+  const TableStatus s = WaitFor([](const TableStatus& st) { return st.AtStandstill(); }, 2000, false);
+  hb->Stop();
+  EXPECT_GE(hb->failures(), 1);
+  EXPECT_EQ(s.state, TableMotionState::kStopped);
+  EXPECT_EQ(s.stop_cause, StopCause::kHeartbeatLost);
+  // The client gave up on the link: calls answer kUnavailable at once, the stop included.
+  EXPECT_THAT(client_->Heartbeat(), StatusIs(StatusCode::kUnavailable, HasSubstr("not connected")));
+  EXPECT_THAT(client_->Stop(), StatusIs(StatusCode::kUnavailable, HasSubstr("not connected")));
+  EXPECT_GE(server_->stats().dropped, 1u);
+  const uint64_t dropped = server_->stats().dropped;
+  server_->SetLinkDown(false);
+  GPOS_ASSERT_OK(client_->Connect());
+  GPOS_ASSERT_OK_AND_ASSIGN(TableStatus after, client_->ReadStatus());
+  EXPECT_EQ(after.state, TableMotionState::kStopped);
+  EXPECT_EQ(after.stop_cause, StopCause::kHeartbeatLost);
+  EXPECT_NEAR(after.position_mm, s.position_mm, 1e-3);
+  EXPECT_EQ(server_->stats().dropped, dropped);  // plugged in: nothing more is lost
+}
+
 TEST_F(ModbusTableIntegrationTest, SecondServerOnABusyPortFailsClearly) {
   TableServerOptions o = options_;
   o.port = server_->port();

@@ -33,7 +33,7 @@ struct ModbusTableServer::Io {
   modbus_mapping_t* map = nullptr;
   int listen_fd = -1;
   std::vector<int> clients;
-  std::atomic<uint64_t> connections{0}, refused{0}, requests{0}, exceptions{0}, malformed{0};
+  std::atomic<uint64_t> connections{0}, refused{0}, requests{0}, exceptions{0}, malformed{0}, dropped{0};
 
   ~Io() {
     for (int fd : clients) ::close(fd);
@@ -146,6 +146,7 @@ TableServerStats ModbusTableServer::stats() const {
   st.requests = io_->requests;
   st.exceptions = io_->exceptions;
   st.malformed = io_->malformed;
+  st.dropped = io_->dropped;
   return st;
 }
 
@@ -267,6 +268,10 @@ void ModbusTableServer::IoLoop() {
         continue;
       }
       ++io.requests;
+      if (link_down_) {  // the cable is pulled: the request never reaches the table
+        ++io.dropped;
+        continue;
+      }
       const Verdict v = handle(rc);
       if (v != Verdict::kKeep) {
         if (v == Verdict::kCloseMalformed) ++io.malformed;

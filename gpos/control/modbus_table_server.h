@@ -15,7 +15,8 @@
 //
 // Inputs: TableServerOptions (address, port, model options incl. the installer's MAC key).
 // Outputs: a running server; port() (the one picked when port = 0); status(), WithModel() for
-// tests and the simulator (inject faults, manual input, read events), stats().
+// tests and the simulator (inject faults, manual input, read events), stats(), and
+// SetLinkDown(): the network cable pulled at the table (fault runs, see below).
 // Failure modes: Start returns kInvalidArgument for bad options, kUnavailable when it cannot
 // listen ("table server: cannot listen on 127.0.0.1:1502: Address already in use").
 //
@@ -59,6 +60,7 @@ struct TableServerStats {
   uint64_t requests = 0;             // complete frames received
   uint64_t exceptions = 0;           // answered with a Modbus exception
   uint64_t malformed = 0;            // frames that closed their connection
+  uint64_t dropped = 0;              // requests lost while the link was down (SetLinkDown)
 };
 
 class ModbusTableServer {
@@ -85,6 +87,13 @@ class ModbusTableServer {
     return f(model_);
   }
   TableServerStats stats() const;
+  // The network cable pulled (true) or plugged back in (false) at the table: while down, every
+  // request that reaches the table is lost (read and dropped, never answered, never applied), so
+  // clients see response timeouts, as on a real pulled cable. The table's own controller runs on:
+  // without heartbeats a moving table stops by itself (heartbeat_lost, latched). Connections are
+  // kept; a client that closed its link after a timeout must reconnect explicitly.
+  void SetLinkDown(bool down) { link_down_ = down; }
+  bool link_down() const { return link_down_; }
 
  private:
   struct Io;
@@ -100,6 +109,7 @@ class ModbusTableServer {
   std::unique_ptr<Io> io_;
   int port_ = 0;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> link_down_{false};
   bool shut_down_ = false;
   std::thread motion_thread_, io_thread_;
 };

@@ -12,12 +12,6 @@
 namespace gpos::sim {
 namespace {
 
-Isometry3d WorldFromTable(const TableState& t) {
-  Isometry3d T = Isometry3d::Identity();
-  T.translation() = Vec3d(0, t.height_mm * 1e-3, t.position_mm * 1e-3);
-  return T;
-}
-
 // The panel's eight box corners in the world for a table state.
 std::vector<Vec3d> PanelCorners(const TablePanel& p, const TableState& t) {
   std::vector<Vec3d> out;

@@ -266,10 +266,8 @@ BuiltScene BuildScene(const SceneSpec& spec) {
     Material m = Mat("panel", Vec3f(0.8f, 0.8f, 0.8f), Texture::kImage, 0.f, 0.05f, 0.02f, 8.f);
     m.image = pn.image;
     const int mat = out.scene.AddMaterial(m);
-    const Isometry3d world_from_table =
-        Translation(Vec3d(0, spec.room.table.height_mm * 1e-3, spec.room.table.position_mm * 1e-3));
     const Isometry3d pose =
-        world_from_table * pn.table_from_panel *
+        WorldFromTable(spec.room.table) * pn.table_from_panel *
         Translation(Vec3d(0.5 * im.extent_x_m, 0.5 * im.extent_y_m, 0.5 * pn.thickness_m));
     out.scene.AddBox(pose, Vec3d(0.5 * im.extent_x_m, 0.5 * im.extent_y_m, 0.5 * pn.thickness_m), mat,
                      kInstancePanel);

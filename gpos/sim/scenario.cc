@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "gpos/sim/calibration_views.h"
 #include "gpos/sim/room_build.h"
@@ -31,6 +32,13 @@ int OkSide(const SceneSpec& s, int t) {
   for (int side = 0; side < 2; ++side)
     if (s.technicians[t].hands[side].gesture == Gesture::kOk) return side;
   return -1;
+}
+
+// 6 -> "6", 5.25 -> "5.25" (for messages).
+std::string FormatSeconds(double s) {
+  std::ostringstream o;
+  o << s;
+  return o.str();
 }
 
 // rest -> approach -> hold `hold_s` -> withdraw -> rest, starting at `start_s`.
@@ -84,11 +92,9 @@ Status PlacePhotoOfOk(SceneSpec& s, Rng& rng) {
   const Vec3d on_coil = MmToMetres(*ok->ring_surface_scanner_mm) + 0.01 * up;
   const double ur = (ok->ring_center_px->x() - x0) * m_per_px, vr = (ok->ring_center_px->y() - y0) * m_per_px;
   const Isometry3d world_from_panel = MakeIsometry(R, on_coil - ur * ax - vr * ay);
-  Isometry3d world_from_table = Isometry3d::Identity();
-  world_from_table.translation() = Vec3d(0, s.room.table.height_mm * 1e-3, s.room.table.position_mm * 1e-3);
   TablePanel panel;
   panel.image = tex;
-  panel.table_from_panel = world_from_table.inverse() * world_from_panel;
+  panel.table_from_panel = WorldFromTable(s.room.table).inverse() * world_from_panel;
   panel.thickness_m = 0.002;
   s.room.panel = panel;
   HandSpec& h = s.technicians[0].hands[side];
@@ -185,6 +191,9 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
   };
   double hold_start = kRest + kApproach;
   if (name == "photo_ok") {
+    if (options.hold_s > 0)
+      return InvalidArgumentError("scenario photo_ok: the photo lies on the coil for the whole run; it has no "
+                                  "hold to lengthen (hold=" + FormatSeconds(options.hold_s) + ")");
     GPOS_RETURN_IF_ERROR(PlacePhotoOfOk(s, rng));
     p.duration_s_ = 8.0;
   } else if (intent.technician_ok) {
@@ -269,7 +278,7 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     }
   } else if (options.hold_s > 0) {
     return InvalidArgumentError("scenario " + name + ": has no technician OK hold to lengthen (hold=" +
-                                std::to_string(options.hold_s) + ")");
+                                FormatSeconds(options.hold_s) + ")");
   }
   if (name == "patient_ok") {
     int side = s.patient.hands[0].gesture == Gesture::kOk ? 0 : 1;

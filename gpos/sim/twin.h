@@ -124,6 +124,13 @@ struct TablePanel {
   double thickness_m = 0.003;
 };
 
+// The table frame above in the world (metres) for a table state: a translation only.
+inline Isometry3d WorldFromTable(const TableState& t) {
+  Isometry3d T = Isometry3d::Identity();
+  T.translation() = Vec3d(0, t.height_mm * 1e-3, t.position_mm * 1e-3);
+  return T;
+}
+
 struct RoomSpec {
   // Camera and sensor.
   PinholeCamera camera;

@@ -7,11 +7,14 @@
 // Scenario seed 3 of ok_hold is the demo's: confirmation at 4.77 s, the motion starts at 5.77 s.
 // Trigger mode keeps the runs short (the motion needs no hold); the hold-mode cases lengthen the
 // hold only as far as they need.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "gpos/core/json.h"
 #include "gpos/testing/status_matchers.h"
@@ -20,6 +23,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::gpos::Json;
 using ::gpos::testing::TempDir;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 struct LoopRun {
@@ -29,20 +33,30 @@ struct LoopRun {
   std::vector<Json> audit;
 };
 
-LoopRun Gpos(const std::string& args, const std::string& out_dir) {
+std::string GposBin() {
   const char* bin = std::getenv("GPOS_BIN");
+  return bin ? bin : "bin/gpos";
+}
+
+std::string Models() {
   const char* src = std::getenv("GPOS_SOURCE_DIR");
-  const std::string models = (fs::path(src ? src : ".") / "models").string();
-  std::string cmd = std::string(bin ? bin : "bin/gpos") + " run " + args + " --table sim --quiet --models " + models +
-                    " --out " + out_dir + " 2>&1";
-  LoopRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
+  return (fs::path(src ? src : ".") / "models").string();
+}
+
+// Runs a shell command; its exit code (-1 if it did not exit) and its stdout + stderr.
+int Shell(const std::string& cmd, std::string* out) {
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return -1;
   char buf[4096];
   size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) out->append(buf, n);
   const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+LoopRun Gpos(const std::string& args, const std::string& out_dir) {
+  LoopRun r;
+  r.code = Shell(GposBin() + " run " + args + " --table sim --quiet --models " + Models() + " --out " + out_dir, &r.out);
   std::ifstream s(out_dir + "/summary.json");
   if (s) r.summary = Json::parse(s, nullptr, false);
   std::ifstream a(out_dir + "/audit.jsonl");
@@ -54,6 +68,17 @@ LoopRun Gpos(const std::string& args, const std::string& out_dir) {
 ::testing::AssertionResult Completed(const LoopRun& r) {
   if (r.code != 0) return ::testing::AssertionFailure() << "exit code " << r.code << "\n" << r.out;
   if (!r.summary.is_object()) return ::testing::AssertionFailure() << "no summary.json object\n" << r.out;
+  return ::testing::AssertionSuccess();
+}
+
+// The run stopped at least once and its first stop has this cause; on failure, the stops (or the
+// summary, when there were none).
+::testing::AssertionResult FirstStopIs(const Json& summary, const std::string& cause) {
+  if (!summary.contains("stops") || summary["stops"].empty())
+    return ::testing::AssertionFailure() << "no stop\n" << summary.dump(1);
+  const Json& stop = summary["stops"][0];
+  if (stop.value("cause", std::string()) != cause)
+    return ::testing::AssertionFailure() << "first stop's cause is not " << cause << "\n" << summary["stops"].dump(1);
   return ::testing::AssertionSuccess();
 }
 
@@ -73,9 +98,8 @@ TEST(ClosedLoopTest, OperatorStopDuringTheMotionStopsTheTable) {
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
   EXPECT_EQ(s["arrivals"].get<int>(), 0);
-  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
+  ASSERT_TRUE(FirstStopIs(s, "operator_stop"));
   const Json& stop = s["stops"][0];
-  EXPECT_EQ(stop["cause"].get<std::string>(), "operator_stop");
   EXPECT_TRUE(stop["while_moving"].get<bool>());
   // The stop decision comes on the first frame at or after the press (<= 33 ms) plus the wall time
   // of that frame and the Modbus write.
@@ -104,9 +128,9 @@ TEST(ClosedLoopTest, HoldModeStopsWhenTheHandIsWithdrawn) {
   ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
-  ASSERT_GE(s["stops"].size(), 1u);
-  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "enable_lost");
-  EXPECT_LT(s["stops"][0]["latency_ms"].get<double>(), 250.0);
+  ASSERT_TRUE(FirstStopIs(s, "enable_lost"));
+  const Json& stop = s["stops"][0];
+  EXPECT_LT(stop["latency_ms"].get<double>(), 250.0);
   EXPECT_EQ(Count(s["events"], "reason", "enable lost"), 2);  // the stop decision and cancelled
 }
 
@@ -118,10 +142,10 @@ TEST(ClosedLoopTest, FrozenCameraDuringTheMotionStopsTheTable) {
   ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
-  ASSERT_GE(s["stops"].size(), 1u);
-  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
-  EXPECT_THAT(s["stops"][0]["reason"].get<std::string>(), HasSubstr("frozen"));
-  EXPECT_LE(s["stops"][0]["t_s"].get<double>(), 6.5 + 0.2);
+  ASSERT_TRUE(FirstStopIs(s, "camera_unhealthy"));
+  const Json& stop = s["stops"][0];
+  EXPECT_THAT(stop["reason"].get<std::string>(), HasSubstr("frozen"));
+  EXPECT_LE(stop["t_s"].get<double>(), 6.5 + 0.2);
   ASSERT_GE(s["camera_unhealthy"].size(), 1u);
 }
 
@@ -134,10 +158,10 @@ TEST(ClosedLoopTest, DepthScaleBiasDuringTheMotionStopsTheTable) {
   ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
-  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
-  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
-  EXPECT_THAT(s["stops"][0]["reason"].get<std::string>(), HasSubstr("depth scale 1.03"));
-  EXPECT_LE(s["stops"][0]["t_s"].get<double>(), 6.5 + 0.1);
+  ASSERT_TRUE(FirstStopIs(s, "camera_unhealthy"));
+  const Json& stop = s["stops"][0];
+  EXPECT_THAT(stop["reason"].get<std::string>(), HasSubstr("depth scale 1.03"));
+  EXPECT_LE(stop["t_s"].get<double>(), 6.5 + 0.1);
   EXPECT_EQ(s["arrivals"].get<int>(), 0);
   EXPECT_GT(s["depth_scale"]["room_cells"].get<int>(), 1000);
   EXPECT_NEAR(s["depth_scale"]["scale_median"].get<double>(), 1.0, 0.002);  // before the fault
@@ -165,10 +189,10 @@ TEST(ClosedLoopTest, HandInTheBoreEntryZoneStopsTheTable) {
   ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
-  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
-  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "hand_in_bore_zone") << s["stops"].dump(1);
-  EXPECT_TRUE(s["stops"][0]["while_moving"].get<bool>());
-  EXPECT_THAT(s["stops"][0]["reason"].get<std::string>(), HasSubstr("in the bore-entry zone at"));
+  ASSERT_TRUE(FirstStopIs(s, "hand_in_bore_zone"));
+  const Json& stop = s["stops"][0];
+  EXPECT_TRUE(stop["while_moving"].get<bool>());
+  EXPECT_THAT(stop["reason"].get<std::string>(), HasSubstr("in the bore-entry zone at"));
   EXPECT_EQ(s["arrivals"].get<int>(), 0);
   ASSERT_FALSE(s["bore_zone"]["first_intrusion"].is_null());
   EXPECT_LT(s["bore_zone"]["first_intrusion"]["t_s"].get<double>(), 7.1);  // before the reach ends
@@ -198,9 +222,9 @@ TEST(ClosedLoopTest, CameraTimestampsGoingBackStopTheTable) {
   ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1);
-  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
-  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "camera_unhealthy") << s["stops"].dump(1);
-  EXPECT_LE(s["stops"][0]["t_s"].get<double>(), 6.5 + 0.1);
+  ASSERT_TRUE(FirstStopIs(s, "camera_unhealthy"));
+  const Json& stop = s["stops"][0];
+  EXPECT_LE(stop["t_s"].get<double>(), 6.5 + 0.1);
 }
 
 // The table runs the wrong way (a drive wired backwards): the gate sees it against the expected
@@ -212,10 +236,40 @@ TEST(ClosedLoopTest, TableRunningTheWrongWayIsStoppedByTheGate) {
   ASSERT_TRUE(Completed(r));
   const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1);
-  ASSERT_GE(s["stops"].size(), 1u) << s.dump(1);
-  EXPECT_EQ(s["stops"][0]["cause"].get<std::string>(), "wrong_direction");
-  EXPECT_EQ(s["stops"][0]["by"].get<std::string>(), "gate");
+  ASSERT_TRUE(FirstStopIs(s, "wrong_direction"));
+  const Json& stop = s["stops"][0];
+  EXPECT_EQ(stop["by"].get<std::string>(), "gate");
   EXPECT_EQ(Count(s["events"], "kind", "fault"), 1) << s["events"].dump(1);
+}
+
+// The table's network cable is pulled 0.7 s into the motion and plugged back in 0.5 s later
+// (SAFETY.md fault matrix, "Link: pulled"): the gate's next heartbeat times out and it stops the
+// motion (link_lost, latched); the stop cannot get through, and the table stops by itself 150 ms
+// after the last heartbeat that reached it (heartbeat_lost). Plugged back in, nothing moves again.
+TEST(ClosedLoopTest, PulledTableLinkStopsTheTable) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --link-fault pull@6.5:0.5", dir.str());
+  ASSERT_TRUE(Completed(r));
+  const Json& s = r.summary;
+  EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
+  EXPECT_EQ(s["commands"].size(), 1u);
+  EXPECT_EQ(s["arrivals"].get<int>(), 0);
+  ASSERT_TRUE(FirstStopIs(s, "link_lost"));
+  const Json& stop = s["stops"][0];
+  EXPECT_TRUE(stop["while_moving"].get<bool>());
+  EXPECT_LE(stop["t_s"].get<double>(), 6.5 + 0.05);
+  // The simulated table itself: stopped by its own watchdog, latched, within ~30 mm of the last
+  // position it reported (<= 100 mm/s for 150 ms + a frame, then <= 10 mm of braking).
+  EXPECT_THAT(s["final_table"]["state"].get<std::string>(), HasSubstr("stop_cause=heartbeat_lost"));
+  EXPECT_THAT(s["final_table"]["state"].get<std::string>(), HasSubstr("state=stopped"));
+  const double moved = std::abs(s["final_table"]["position_mm"].get<double>() -
+                                stop["table_at_stop"]["position_mm"].get<double>());
+  EXPECT_LE(moved, 40.0) << s["final_table"].dump();
+  const Json& lf = s["link_fault"];
+  EXPECT_EQ(lf["spec"].get<std::string>(), "pull@6.5:0.5");
+  EXPECT_NEAR(lf["pulled_at_s"].get<double>(), 6.5, 0.04);
+  EXPECT_NEAR(lf["restored_at_s"].get<double>(), 7.0, 0.04);
+  EXPECT_GE(lf["dropped_requests"].get<int>(), 1);
 }
 
 // A short hold (2 s) never confirms: no command at all.
@@ -228,22 +282,22 @@ TEST(ClosedLoopTest, ShortHoldNeverMoves) {
   EXPECT_FALSE(r.summary.contains("confirmed_at_s"));
 }
 
-// Bad table specs: a clear error, exit 2, nothing moves.
-TEST(ClosedLoopTest, BadTableSpecsAreRefused) {
-  const char* bin = std::getenv("GPOS_BIN");
-  const std::string b = bin ? bin : "bin/gpos";
+// Bad table specs and link faults: a clear error, a non-zero exit, nothing moves.
+TEST(ClosedLoopTest, BadTableSpecsAndLinkFaultsAreRefused) {
+  const std::string run = GposBin() + " run --source sim:ok_hold --quiet --limit 5 --models " + Models();
   for (const std::string& spec : {std::string("modbus://nohost"), std::string("tcp://1.2.3.4:5"),
                                   std::string("modbus://127.0.0.1:99999"), std::string("modbus://127.0.0.1:1")}) {
-    const char* src = std::getenv("GPOS_SOURCE_DIR");
-    const std::string models = (fs::path(src ? src : ".") / "models").string();
-    FILE* p = popen((b + " run --source sim:ok_hold --quiet --limit 5 --models " + models + " --table " + spec + " 2>&1").c_str(), "r");
     std::string out;
-    char buf[1024];
-    size_t n;
-    while ((n = fread(buf, 1, sizeof(buf), p)) > 0) out.append(buf, n);
-    const int status = pclose(p);
-    EXPECT_NE(WEXITSTATUS(status), 0) << spec;
+    EXPECT_NE(Shell(run + " --table " + spec, &out), 0) << spec;
     EXPECT_THAT(out, ::testing::AnyOf(HasSubstr("--table"), HasSubstr("cannot connect"))) << out;
+  }
+  // Bad link faults name the option and what is wrong.
+  for (const auto& [spec, why] : std::vector<std::pair<std::string, std::string>>{
+           {"cut@1", "unknown fault 'cut'"}, {"pull", "expected pull@START"}, {"pull@-1", "the start"},
+           {"pull@1:0", "the duration"}}) {
+    std::string out;
+    EXPECT_NE(Shell(run + " --table sim --link-fault " + spec, &out), 0) << spec;
+    EXPECT_THAT(out, AllOf(HasSubstr("--link-fault '" + spec + "'"), HasSubstr(why))) << out;
   }
 }
 

@@ -16,6 +16,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::gpos::testing::StatusIs;
 using ::gpos::testing::TempDir;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 std::string ReadAll(const fs::path& p) {
@@ -128,6 +129,13 @@ TEST(TwinDatasetTest, ScenarioRecordingAndLiveSourceAgree) {
               StatusIs(StatusCode::kNotFound, HasSubstr("no_such_scenario")));
   EXPECT_THAT(io::OpenFrameSource("sim:ok_hold?seed=x").status(),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("seed")));
+  // hold= lengthens a technician's OK hold; scenarios without one refuse it by name.
+  sim::ScenarioOptions longer;
+  longer.hold_s = 6.0;
+  EXPECT_THAT(sim::ScenarioPlayer::Create("photo_ok", 5, {}, longer).status(),
+              StatusIs(StatusCode::kInvalidArgument, AllOf(HasSubstr("photo_ok"), HasSubstr("hold=6"))));
+  EXPECT_THAT(sim::ScenarioPlayer::Create("coil_adjust", 1, {}, longer).status(),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("coil_adjust")));
 }
 
 }  // namespace
