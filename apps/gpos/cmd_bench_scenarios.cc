@@ -252,15 +252,15 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
       {"operator stop in the dwell", "--operator-stop-at 3.0", "no_motion"},
   };
   std::filesystem::create_directories(a.out);
-  ProgressBar bar("faults", static_cast<int64_t>(cases.size()), "runs");
+  auto selected = [&](const Case& c) { return a.only.empty() || c.name.find(a.only) != std::string::npos; };
+  const int64_t n_selected = std::count_if(cases.begin(), cases.end(), selected);
+  if (n_selected == 0) return InvalidArgumentError("bench faults: --only '" + a.only + "' matches no row");
+  ProgressBar bar("faults", n_selected, "runs");  // the rate and ETA of the rows that run
   Json rows = Json::array();
   int passed = 0, checked = 0;
   for (size_t i = 0; i < cases.size(); ++i) {
     const Case& c = cases[i];
-    if (!a.only.empty() && c.name.find(a.only) == std::string::npos) {
-      bar.Tick();
-      continue;
-    }
+    if (!selected(c)) continue;
     RunArgs ra;
     ra.confirmation.enable = workflow::EnableMode::kTrigger;  // short runs: no hold through the motion
     // hold=7 (not for the dwell rows): the scenario runs to 10.6 s, so faults injected 1 s into the
