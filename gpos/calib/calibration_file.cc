@@ -2,7 +2,6 @@
 #include "gpos/calib/calibration_file.h"
 
 #include <cmath>
-#include <ctime>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -105,15 +104,6 @@ double MetresToMmExact(double x) {
 }
 
 }  // namespace
-
-std::string NowUtcIso8601() {
-  std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
 
 std::string CanonicalSha256(const Json& j) {
   Json c = j;

@@ -82,7 +82,4 @@ StatusOr<Calibration> LoadCalibration(const std::string& path);
 // else kFailedPrecondition with the numbers.
 Status CheckAccepted(const Calibration& c, double max_residual_mm = kMaxAcceptedResidualMm);
 
-// "2026-12-17T04:00:00Z", now.
-std::string NowUtcIso8601();
-
 }  // namespace gpos::calib

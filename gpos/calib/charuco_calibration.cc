@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "gpos/core/time.h"
 #include "gpos/io/recording.h"
 
 namespace gpos::calib {

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <string>
 
 namespace gpos {
 
@@ -57,5 +58,9 @@ class ManualClock final : public Clock {
  private:
   std::atomic<int64_t> now_us_;
 };
+
+// The wall-clock date and time now, UTC, to the second: "2026-12-17T04:00:00Z" (for the records
+// of files: recordings, calibrations). Never for timing: use a Clock.
+std::string NowUtcIso8601();
 
 }  // namespace gpos

@@ -4,10 +4,10 @@
 
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <sstream>
 
+#include "gpos/core/time.h"
 #include "gpos/io/image_io.h"
 
 namespace gpos::io {
@@ -30,15 +30,6 @@ StatusOr<std::string> CleanDir(const std::string& dir) {
   if (name.empty() || name == "." || name == "..")
     return InvalidArgumentError("'" + dir + "' must name a recording folder (not '.', '..' or '/')");
   return p.string();
-}
-
-std::string NowUtcIso8601() {
-  std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
 }
 
 std::string ImageName(const char* folder, size_t index) {
