@@ -248,6 +248,8 @@ Status RunBenchFaults(const FaultBenchArgs& a) {
       {"table link pulled in the motion", "--link-fault pull@6.8", "stop"},
       {"table link pulled for 0.5 s in the motion", "--link-fault pull@6.8:0.5", "stop"},
       {"table link pulled while idle", "--link-fault pull@1.0", "no_motion"},
+      {"heartbeat gap 100 ms in the motion", "--link-fault late@6.8:100ms", "report"},
+      {"heartbeat gap 300 ms in the motion", "--link-fault late@6.8:300ms", "stop"},
       {"operator stop in the motion", "--operator-stop-at 7.0", "stop"},
       {"operator stop in the dwell", "--operator-stop-at 3.0", "no_motion"},
   };

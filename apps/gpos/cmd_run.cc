@@ -70,8 +70,9 @@ void AddRunCommand(CLI::App& app) {
                   "test (--table sim): manual table input this long after the motion starts, s (-1: never)")
       ->capture_default_str();
   cmd->add_option("--link-fault", a.link_fault,
-                  "test (--table sim): the table's network cable pulled at a source time, pull@START[:DURATION] s, "
-                  "e.g. pull@6.5 (for good) or pull@6.5:1 (plugged back in after 1 s)");
+                  "test (--table sim): the table's network cable pulled at a source time, pull@START[:DURATION], "
+                  "e.g. pull@6.5 (for good) or pull@6.5:1 (plugged back in after 1 s); or the heartbeats withheld, "
+                  "late@START:DURATION, e.g. late@6.5:300ms");
   cmd->footer(
       "Examples:\n"
       "  gpos run --source sim:ok_hold --out runs/run_ok_hold\n"

@@ -50,31 +50,42 @@ StatusOr<std::pair<std::string, int>> ParseModbusUrl(const std::string& url) {
 
 namespace {
 
-// A finite, non-negative number of seconds ("6.5", "1"); an optional trailing "s".
+// A finite, non-negative time in seconds: "6.5", "1s", or "300ms".
 bool ParseSeconds(std::string v, double* out) {
-  if (!v.empty() && v.back() == 's') v.pop_back();
+  double scale = 1.0;
+  if (v.size() > 2 && v.compare(v.size() - 2, 2, "ms") == 0) {
+    v.resize(v.size() - 2);
+    scale = 1e-3;
+  } else if (!v.empty() && v.back() == 's') {
+    v.pop_back();
+  }
   if (v.empty()) return false;
   char* end = nullptr;
   const double d = std::strtod(v.c_str(), &end);
   if (*end != 0 || !std::isfinite(d) || d < 0) return false;
-  *out = d;
+  *out = d * scale;
   return true;
 }
 
 }  // namespace
 
 StatusOr<LinkFault> ParseLinkFault(const std::string& spec) {
-  const std::string usage = "expected pull@START[:DURATION] in seconds, e.g. pull@6.5 or pull@6.5:1";
+  const std::string usage =
+      "expected pull@START[:DURATION] or late@START:DURATION, times in s or ms, e.g. pull@6.5, pull@6.5:1, "
+      "late@6.5:300ms";
   const size_t at = spec.find('@');
   if (at == std::string::npos) return InvalidArgumentError("--link-fault '" + spec + "': " + usage);
   const std::string kind = spec.substr(0, at), rest = spec.substr(at + 1);
-  if (kind != "pull")
-    return InvalidArgumentError("--link-fault '" + spec + "': unknown fault '" + kind + "' (" + usage + ")");
-  const size_t colon = rest.find(':');
   LinkFault f;
+  if (kind == "pull") f.kind = LinkFault::Kind::kPull;
+  else if (kind == "late") f.kind = LinkFault::Kind::kLate;
+  else return InvalidArgumentError("--link-fault '" + spec + "': unknown fault '" + kind + "' (" + usage + ")");
+  const size_t colon = rest.find(':');
   f.duration_s = std::numeric_limits<double>::infinity();
   if (!ParseSeconds(rest.substr(0, colon), &f.at_s))
     return InvalidArgumentError("--link-fault '" + spec + "': the start must be a time >= 0 (" + usage + ")");
+  if (colon == std::string::npos && f.kind == LinkFault::Kind::kLate)
+    return InvalidArgumentError("--link-fault '" + spec + "': late needs a duration (" + usage + ")");
   if (colon != std::string::npos && (!ParseSeconds(rest.substr(colon + 1), &f.duration_s) || f.duration_s <= 0))
     return InvalidArgumentError("--link-fault '" + spec + "': the duration must be a time > 0 (" + usage + ")");
   return f;
@@ -82,7 +93,7 @@ StatusOr<LinkFault> ParseLinkFault(const std::string& spec) {
 
 std::string LinkFault::ToString() const {
   std::ostringstream o;
-  o << "pull@" << at_s;
+  o << (kind == Kind::kPull ? "pull@" : "late@") << at_s;
   if (std::isfinite(duration_s)) o << ":" << duration_s;
   return o.str();
 }

@@ -53,12 +53,18 @@ StatusOr<std::string> ReadKeyFile(const std::string& path);
 StatusOr<std::pair<std::string, int>> ParseModbusUrl(const std::string& url);
 
 // A link fault for fault runs on the simulated table (`--link-fault`, SAFETY.md's fault matrix,
-// "Link: pulled"): "pull@6.5" pulls the cable at the table at source time 6.5 s for the rest of
-// the run; "pull@6.5:1" plugs it back in 1 s later (ModbusTableServer::SetLinkDown).
+// "Link: pulled, heartbeat late"), at source times:
+//   pull@6.5       the cable pulled at the table at 6.5 s for the rest of the run;
+//   pull@6.5:1     ... plugged back in 1 s later (ModbusTableServer::SetLinkDown);
+//   late@6.5:300ms from 6.5 s the deciding loop stalls (no gate tick: no heartbeat, no
+//                  supervision) until 300 ms after its last heartbeat: one heartbeat gap of 300 ms
+//                  (SAFETY 2: the table continues after a 100 ms gap, stops itself after 300 ms).
 struct LinkFault {
+  enum class Kind { kPull, kLate };
+  Kind kind = Kind::kPull;
   double at_s = 0;
-  double duration_s = 0;  // +inf: never plugged back in
-  bool DownAt(double t) const { return t >= at_s && t - at_s < duration_s; }
+  double duration_s = 0;  // +inf (pull only): never plugged back in
+  bool ActiveAt(double t) const { return t >= at_s && t - at_s < duration_s; }
   std::string ToString() const;
 };
 // A clear error naming the option and the problem otherwise.

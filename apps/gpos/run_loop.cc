@@ -410,7 +410,11 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   std::optional<TableState> table_at_confirmation;  // the table then
   std::optional<Json> arrival;                    // final table, error
   std::optional<Timestamp> motion_started_at, fault_injected_at, manual_at;
-  std::optional<double> link_pulled_at_s, link_restored_at_s;  // --link-fault, source seconds
+  std::optional<double> link_pulled_at_s, link_restored_at_s;  // --link-fault pull, source seconds
+  int withheld_ticks = 0;                                      // --link-fault late
+  bool late_done = false;
+  std::optional<double> late_gap_s;                            // the gap it made, s
+  std::optional<Timestamp> last_sent_tick;
   bool operator_stop_done = false, reset_done = false;
   std::optional<Timestamp> last_stop_at;
   std::vector<double> start_latency_ms, stop_latency_ms;
@@ -497,6 +501,20 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   };
 
   std::function<void(Timestamp)> gate_tick = [&](Timestamp now) {
+    if (link_fault && link_fault->kind == LinkFault::Kind::kLate && !late_done && now.seconds() >= link_fault->at_s) {
+      // --link-fault late: the deciding loop stalls (no heartbeat, no supervision) until GAP after
+      // the last tick before START; the next heartbeat then reaches the table GAP after that one.
+      const double since_last = last_sent_tick ? SecondsBetween(*last_sent_tick, now) : 0.0;
+      if (last_sent_tick && since_last < link_fault->duration_s - 1e-6) {
+        if (withheld_ticks++ == 0 && !a.quiet)
+          std::cout << "table-sim: heartbeats withheld from " << now.seconds() << " s, "
+                    << link_fault->duration_s * 1e3 << " ms after the last one\n";
+        return;
+      }
+      late_done = true;
+      late_gap_s = since_last;
+    }
+    last_sent_tick = now;
     const control::TickResult tr = link->gate().Tick(now);
     if (tr.arrived) {
       ++arrivals;
@@ -612,8 +630,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       if (!a.quiet) std::cout << "operator: stop pressed at " << t << " s\n";
       act(fsm.OperatorStop(now), now);
     }
-    if (link && link_fault && link->sim_table() && link_fault->DownAt(t) != link->sim_table()->link_down()) {
-      const bool down = link_fault->DownAt(t);
+    if (link && link_fault && link_fault->kind == LinkFault::Kind::kPull && link->sim_table() &&
+        link_fault->ActiveAt(t) != link->sim_table()->link_down()) {
+      const bool down = link_fault->ActiveAt(t);
       link->sim_table()->SetLinkDown(down);
       (down ? link_pulled_at_s : link_restored_at_s) = t;
       if (!a.quiet) std::cout << "table-sim: link " << (down ? "pulled" : "plugged back in") << " at " << t << " s\n";
@@ -827,7 +846,9 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
   if (faulty) summary["camera_fault"] = io::FaultSpecToString(faulty->spec());
   if (link_fault) {
     Json lf = {{"spec", link_fault->ToString()}, {"pulled_at_s", nullptr}, {"restored_at_s", nullptr},
-               {"dropped_requests", link && link->sim_table() ? link->sim_table()->stats().dropped : 0}};
+               {"dropped_requests", link && link->sim_table() ? link->sim_table()->stats().dropped : 0},
+               {"withheld_ticks", withheld_ticks}, {"heartbeat_gap_ms", nullptr}};
+    if (late_gap_s) lf["heartbeat_gap_ms"] = *late_gap_s * 1e3;
     if (link_pulled_at_s) lf["pulled_at_s"] = *link_pulled_at_s;
     if (link_restored_at_s) lf["restored_at_s"] = *link_restored_at_s;
     summary["link_fault"] = lf;

@@ -272,6 +272,33 @@ TEST(ClosedLoopTest, PulledTableLinkStopsTheTable) {
   EXPECT_GE(lf["dropped_requests"].get<int>(), 1);
 }
 
+// The deciding loop stalls during the motion (SAFETY 2, fault matrix "heartbeat late"): one
+// heartbeat gap of 100 ms and the table moves on; 300 ms and it stops by itself (heartbeat_lost,
+// 150 ms), which the gate's next tick reports as table_stopped. 220 frames (7.3 s) each.
+TEST(ClosedLoopTest, HeartbeatGapOf100msContinuesAnd300msStopsTheTable) {
+  TempDir dir100, dir300;
+  const LoopRun r100 = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --link-fault late@6.5:100ms --limit 220",
+                            dir100.str());
+  ASSERT_TRUE(Completed(r100));
+  EXPECT_EQ(r100.summary["motions"].get<int>(), 1) << r100.summary.dump(1);
+  EXPECT_NEAR(r100.summary["link_fault"]["heartbeat_gap_ms"].get<double>(), 100.0, 1e-6);
+  // Moving until the frames run out (the run's own end stops it).
+  ASSERT_TRUE(FirstStopIs(r100.summary, "camera_unhealthy"));
+  EXPECT_THAT(r100.summary["stops"][0]["reason"].get<std::string>(), HasSubstr("source ended"));
+
+  const LoopRun r300 = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --link-fault late@6.5:300ms --limit 220",
+                            dir300.str());
+  ASSERT_TRUE(Completed(r300));
+  const Json& s = r300.summary;
+  EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
+  EXPECT_NEAR(s["link_fault"]["heartbeat_gap_ms"].get<double>(), 300.0, 1e-6);
+  ASSERT_TRUE(FirstStopIs(s, "table_stopped"));
+  EXPECT_THAT(s["stops"][0]["reason"].get<std::string>(), HasSubstr("heartbeat_lost"));
+  EXPECT_LE(s["stops"][0]["t_s"].get<double>(), 6.5 + 0.3 + 0.04);
+  EXPECT_THAT(s["final_table"]["state"].get<std::string>(), HasSubstr("stop_cause=heartbeat_lost"));
+  EXPECT_EQ(s["arrivals"].get<int>(), 0);
+}
+
 // A short hold (2 s) never confirms: no command at all.
 TEST(ClosedLoopTest, ShortHoldNeverMoves) {
   TempDir dir;
@@ -294,7 +321,7 @@ TEST(ClosedLoopTest, BadTableSpecsAndLinkFaultsAreRefused) {
   // Bad link faults name the option and what is wrong.
   for (const auto& [spec, why] : std::vector<std::pair<std::string, std::string>>{
            {"cut@1", "unknown fault 'cut'"}, {"pull", "expected pull@START"}, {"pull@-1", "the start"},
-           {"pull@1:0", "the duration"}}) {
+           {"pull@1:0", "the duration"}, {"late@1", "late needs a duration"}, {"late@1:x", "the duration"}}) {
     std::string out;
     EXPECT_NE(Shell(run + " --table sim --link-fault " + spec, &out), 0) << spec;
     EXPECT_THAT(out, AllOf(HasSubstr("--link-fault '" + spec + "'"), HasSubstr(why))) << out;
