@@ -275,21 +275,24 @@ TEST(ClosedLoopTest, PulledTableLinkStopsTheTable) {
 // The deciding loop stalls during the motion (SAFETY 2, fault matrix "heartbeat late"): one
 // heartbeat gap of 100 ms and the table moves on; 300 ms and it stops by itself (heartbeat_lost,
 // 150 ms), which the gate's next tick reports as table_stopped. 220 frames (7.3 s) each.
-TEST(ClosedLoopTest, HeartbeatGapOf100msContinuesAnd300msStopsTheTable) {
-  TempDir dir100, dir300;
-  const LoopRun r100 = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --link-fault late@6.5:100ms --limit 220",
-                            dir100.str());
-  ASSERT_TRUE(Completed(r100));
-  EXPECT_EQ(r100.summary["motions"].get<int>(), 1) << r100.summary.dump(1);
-  EXPECT_NEAR(r100.summary["link_fault"]["heartbeat_gap_ms"].get<double>(), 100.0, 1e-6);
+TEST(ClosedLoopTest, HeartbeatGapOf100msLetsTheTableMoveOn) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --link-fault late@6.5:100ms --limit 220",
+                         dir.str());
+  ASSERT_TRUE(Completed(r));
+  EXPECT_EQ(r.summary["motions"].get<int>(), 1) << r.summary.dump(1);
+  EXPECT_NEAR(r.summary["link_fault"]["heartbeat_gap_ms"].get<double>(), 100.0, 1e-6);
   // Moving until the frames run out (the run's own end stops it).
-  ASSERT_TRUE(FirstStopIs(r100.summary, "camera_unhealthy"));
-  EXPECT_THAT(r100.summary["stops"][0]["reason"].get<std::string>(), HasSubstr("source ended"));
+  ASSERT_TRUE(FirstStopIs(r.summary, "camera_unhealthy"));
+  EXPECT_THAT(r.summary["stops"][0]["reason"].get<std::string>(), HasSubstr("source ended"));
+}
 
-  const LoopRun r300 = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --link-fault late@6.5:300ms --limit 220",
-                            dir300.str());
-  ASSERT_TRUE(Completed(r300));
-  const Json& s = r300.summary;
+TEST(ClosedLoopTest, HeartbeatGapOf300msStopsTheTable) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3' --enable trigger --link-fault late@6.5:300ms --limit 220",
+                         dir.str());
+  ASSERT_TRUE(Completed(r));
+  const Json& s = r.summary;
   EXPECT_EQ(s["motions"].get<int>(), 1) << s.dump(1);
   EXPECT_NEAR(s["link_fault"]["heartbeat_gap_ms"].get<double>(), 300.0, 1e-6);
   ASSERT_TRUE(FirstStopIs(s, "table_stopped"));
