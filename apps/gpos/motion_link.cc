@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "gpos/control/modbus_table_client.h"
+#include "gpos/core/parse.h"
 
 namespace gpos::cli {
 
@@ -48,27 +49,6 @@ StatusOr<std::pair<std::string, int>> ParseModbusUrl(const std::string& url) {
   return std::make_pair(host, static_cast<int>(port));
 }
 
-namespace {
-
-// A finite, non-negative time in seconds: "6.5", "1s", or "300ms".
-bool ParseSeconds(std::string v, double* out) {
-  double scale = 1.0;
-  if (v.size() > 2 && v.compare(v.size() - 2, 2, "ms") == 0) {
-    v.resize(v.size() - 2);
-    scale = 1e-3;
-  } else if (!v.empty() && v.back() == 's') {
-    v.pop_back();
-  }
-  if (v.empty()) return false;
-  char* end = nullptr;
-  const double d = std::strtod(v.c_str(), &end);
-  if (*end != 0 || !std::isfinite(d) || d < 0) return false;
-  *out = d * scale;
-  return true;
-}
-
-}  // namespace
-
 StatusOr<LinkFault> ParseLinkFault(const std::string& spec) {
   const std::string usage =
       "expected pull@START[:DURATION] or late@START:DURATION, times in s or ms, e.g. pull@6.5, pull@6.5:1, "
@@ -81,13 +61,19 @@ StatusOr<LinkFault> ParseLinkFault(const std::string& spec) {
   else if (kind == "late") f.kind = LinkFault::Kind::kLate;
   else return InvalidArgumentError("--link-fault '" + spec + "': unknown fault '" + kind + "' (" + usage + ")");
   const size_t colon = rest.find(':');
-  f.duration_s = std::numeric_limits<double>::infinity();
-  if (!ParseSeconds(rest.substr(0, colon), &f.at_s))
+  const std::optional<double> start = ParseSeconds(rest.substr(0, colon));
+  if (!start || *start < 0)
     return InvalidArgumentError("--link-fault '" + spec + "': the start must be a time >= 0 (" + usage + ")");
+  f.at_s = *start;
+  f.duration_s = std::numeric_limits<double>::infinity();
   if (colon == std::string::npos && f.kind == LinkFault::Kind::kLate)
     return InvalidArgumentError("--link-fault '" + spec + "': late needs a duration (" + usage + ")");
-  if (colon != std::string::npos && (!ParseSeconds(rest.substr(colon + 1), &f.duration_s) || f.duration_s <= 0))
-    return InvalidArgumentError("--link-fault '" + spec + "': the duration must be a time > 0 (" + usage + ")");
+  if (colon != std::string::npos) {
+    const std::optional<double> d = ParseSeconds(rest.substr(colon + 1));
+    if (!d || *d <= 0)
+      return InvalidArgumentError("--link-fault '" + spec + "': the duration must be a time > 0 (" + usage + ")");
+    f.duration_s = *d;
+  }
   return f;
 }
 

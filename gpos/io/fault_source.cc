@@ -2,12 +2,13 @@
 #include "gpos/io/fault_source.h"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
 #include <vector>
+
+#include "gpos/core/parse.h"
 
 namespace gpos::io {
 namespace {
@@ -40,36 +41,20 @@ std::string Num(double v) {
   return buf;
 }
 
-// A finite number filling all of s.
-std::optional<double> ParseNumber(const std::string& s) {
-  if (s.empty() || std::isspace(static_cast<unsigned char>(s[0]))) return std::nullopt;
-  errno = 0;
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v)) return std::nullopt;
-  return v;
-}
-
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() &&
          s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-// "200ms" / "1s" / "0.5s" -> seconds.
+// "200ms" / "1s" / "0.5s" -> seconds (the unit is required).
 std::optional<double> ParseDuration(const std::string& s) {
-  if (EndsWith(s, "ms")) {
-    auto v = ParseNumber(s.substr(0, s.size() - 2));
-    if (v) return *v * 1e-3;
-    return std::nullopt;
-  }
-  if (EndsWith(s, "s")) return ParseNumber(s.substr(0, s.size() - 1));
-  return std::nullopt;
+  return EndsWith(s, "s") ? ParseSeconds(s) : std::nullopt;
 }
 
 std::optional<double> ParseWithSuffix(const std::string& s, const std::string& suffix,
                                       double scale) {
   if (!EndsWith(s, suffix)) return std::nullopt;
-  auto v = ParseNumber(s.substr(0, s.size() - suffix.size()));
+  auto v = ParseFiniteNumber(s.substr(0, s.size() - suffix.size()));
   if (!v) return std::nullopt;
   return *v * scale;
 }
@@ -191,7 +176,7 @@ StatusOr<FaultSpec> ParseFaultSpec(const std::string& s) {
   }
   auto time = [](std::string t) -> std::optional<double> {
     if (EndsWith(t, "s")) t.pop_back();
-    return ParseNumber(t);
+    return ParseFiniteNumber(t);
   };
   const size_t dash = times.find('-');
   auto start = time(times.substr(0, dash));
