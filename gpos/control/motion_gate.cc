@@ -195,45 +195,23 @@ double MotionGate::ExpectedSeconds(const TableState& from, const TableState& to,
   return std::max(t_lon, t_hgt);
 }
 
-Status MotionGate::Start(Timestamp now, const GateRequest& req) {
+Status MotionGate::CheckIdle(Timestamp now, const char* again) {
   // Rule 17: latched until a deliberate reset; no second command while one is running.
   if (state_ == GateState::kLatched) {
     return Refuse(now, FailedPreconditionError(std::string("gate: latched after a stop (") +
-                                               GateStopCauseName(latched_cause_) +
-                                               "): reset and confirm again"));
+                                               GateStopCauseName(latched_cause_) + "): reset and " +
+                                               again));
   }
   if (state_ == GateState::kMoving) {
-    return Refuse(now,
-                  FailedPreconditionError("gate: already moving (command " +
-                                          std::to_string(expected_ ? expected_->command_id : 0) +
-                                          "): no second target; stop, reset and confirm again"));
+    return Refuse(now, FailedPreconditionError(
+                           "gate: already moving (command " +
+                           std::to_string(expected_ ? expected_->command_id : 0) +
+                           "): no second target; stop, reset and " + again));
   }
-  // Rule 4.
-  const Vec3d& p = req.target_scanner_mm;
-  if (!Finite(p.x()) || !Finite(p.y()) || !Finite(p.z())) {
-    return Refuse(now, InvalidArgumentError(Fmt("gate: target must be finite, got (%g, %g, %g) mm",
-                                                p.x(), p.y(), p.z())));
-  }
-  if (req.confirmed_at > now) {
-    return Refuse(now,
-                  InvalidArgumentError(Fmt("gate: confirmation time %.6f s is after now %.6f s",
-                                           req.confirmed_at.seconds(), now.seconds())));
-  }
-  // Rules 9, 11.
-  const std::string why = inputs_.reason.empty() ? "" : " (" + inputs_.reason + ")";
-  if (!inputs_.calibration_ok)
-    return Refuse(now, FailedPreconditionError("gate: calibration not ok" + why));
-  if (!inputs_.models_ok)
-    return Refuse(now, FailedPreconditionError("gate: models / config not ok" + why));
-  if (!inputs_.audit_ok)
-    return Refuse(now, FailedPreconditionError("gate: audit log not ok" + why));
-  if (!inputs_.camera_healthy)
-    return Refuse(now, FailedPreconditionError("gate: camera unhealthy" + why));
-  if (std::fabs(p.x()) > options_.max_lateral_mm) {
-    return Refuse(now, OutOfRangeError(Fmt(
-                           "gate: target off the table's axis: lateral %.1f mm, at most %.1f mm",
-                           p.x(), options_.max_lateral_mm)));
-  }
+  return OkStatus();
+}
+
+StatusOr<TableStatus> MotionGate::ReadTableForStart(Timestamp now) {
   // Rule 12: link and table, read fresh.
   Status hb = table_->Heartbeat();
   if (!hb.ok()) return Refuse(now, hb.WithContext("gate: link not healthy (heartbeat)"));
@@ -260,10 +238,11 @@ Status MotionGate::Start(Timestamp now, const GateRequest& req) {
                       Fmt("gate: table not at standstill (state %s, v = %.3f, %.3f mm/s)",
                           TableMotionStateName(s.state), s.velocity_mm_s, s.height_velocity_mm_s)));
   }
+  return s;
+}
+
+Status MotionGate::CheckInTravel(Timestamp now, const TableState& to, const TableLimits& l) {
   // Rule 10: inside the travel with a margin; refused, never clamped.
-  const TableState from = s.position();
-  const TableState to = TargetFor(from, p);
-  const TableLimits& l = s.limits;
   const double m = options_.travel_margin_mm;
   if (to.position_mm < l.longitudinal_min_mm + m || to.position_mm > l.longitudinal_max_mm - m) {
     return Refuse(now, OutOfRangeError(Fmt(
@@ -277,34 +256,34 @@ Status MotionGate::Start(Timestamp now, const GateRequest& req) {
                                "%.1f mm margin (refused, not clamped)",
                                to.height_mm, l.height_min_mm, l.height_max_mm, m)));
   }
+  return OkStatus();
+}
+
+Status MotionGate::SendStart(Timestamp now, const TableStatus& s, ExpectedMotion e,
+                             const std::string& why) {
   // Rule 1: one absolute target, fresh id and sequence (also above anything the table accepted).
   next_id_ = std::max(next_id_, s.last_accepted_id + 1);
   next_sequence_ = std::max(next_sequence_, s.last_accepted_sequence + 1);
   if (next_id_ == 0) next_id_ = 1;
   if (next_sequence_ == 0) next_sequence_ = 1;
   AbsoluteTarget cmd;
-  cmd.longitudinal_mm = to.position_mm;
-  cmd.height_mm = to.height_mm;
+  cmd.longitudinal_mm = e.target.position_mm;
+  cmd.height_mm = e.target.height_mm;
   cmd.command_id = next_id_++;
   cmd.sequence = next_sequence_++;
   cmd.issued = now;
   cmd.expiry = Timestamp{now.us + static_cast<int64_t>(options_.command_lifetime_ms) * 1000};
 
-  ExpectedMotion e;
-  e.start = from;
-  e.target = to;
-  e.target_scanner_mm = p;
-  e.track_id = req.track_id;
+  e.start = s.position();
   e.command_id = cmd.command_id;
   e.sequence = cmd.sequence;
   e.sent_at = now;
-  e.expected_s = ExpectedSeconds(from, to, l);
+  e.expected_s = ExpectedSeconds(e.start, e.target, s.limits);
   e.timeout_s = options_.duration_factor * e.expected_s + options_.duration_slack_s;
-  const std::string what = Fmt(
-      "command %u seq %u: (%.3f, %.3f) -> (%.3f, %.3f) mm for point (%.1f, %.1f, %.1f) mm, "
-      "track %d confirmed %.6f s, expected %.3f s, timeout %.3f s",
-      cmd.command_id, cmd.sequence, from.position_mm, from.height_mm, to.position_mm, to.height_mm,
-      p.x(), p.y(), p.z(), req.track_id, req.confirmed_at.seconds(), e.expected_s, e.timeout_s);
+  const std::string what =
+      Fmt("command %u seq %u: (%.3f, %.3f) -> (%.3f, %.3f) mm ", cmd.command_id, cmd.sequence,
+          e.start.position_mm, e.start.height_mm, e.target.position_mm, e.target.height_mm) +
+      why + Fmt(", expected %.3f s, timeout %.3f s", e.expected_s, e.timeout_s);
 
   Status sent = table_->SendTarget(cmd);
   if (!sent.ok()) {
@@ -328,6 +307,71 @@ Status MotionGate::Start(Timestamp now, const GateRequest& req) {
   state_ = GateState::kMoving;
   AddEvent(now, GateEventKind::kCommand, what);
   return OkStatus();
+}
+
+Status MotionGate::Start(Timestamp now, const GateRequest& req) {
+  GPOS_RETURN_IF_ERROR(CheckIdle(now, "confirm again"));
+  // Rule 4.
+  const Vec3d& p = req.target_scanner_mm;
+  if (!Finite(p.x()) || !Finite(p.y()) || !Finite(p.z())) {
+    return Refuse(now, InvalidArgumentError(Fmt("gate: target must be finite, got (%g, %g, %g) mm",
+                                                p.x(), p.y(), p.z())));
+  }
+  if (req.confirmed_at > now) {
+    return Refuse(now,
+                  InvalidArgumentError(Fmt("gate: confirmation time %.6f s is after now %.6f s",
+                                           req.confirmed_at.seconds(), now.seconds())));
+  }
+  // Rules 9, 11.
+  const std::string why = inputs_.reason.empty() ? "" : " (" + inputs_.reason + ")";
+  if (!inputs_.calibration_ok)
+    return Refuse(now, FailedPreconditionError("gate: calibration not ok" + why));
+  if (!inputs_.models_ok)
+    return Refuse(now, FailedPreconditionError("gate: models / config not ok" + why));
+  if (!inputs_.audit_ok)
+    return Refuse(now, FailedPreconditionError("gate: audit log not ok" + why));
+  if (!inputs_.camera_healthy)
+    return Refuse(now, FailedPreconditionError("gate: camera unhealthy" + why));
+  if (std::fabs(p.x()) > options_.max_lateral_mm) {
+    return Refuse(now, OutOfRangeError(Fmt(
+                           "gate: target off the table's axis: lateral %.1f mm, at most %.1f mm",
+                           p.x(), options_.max_lateral_mm)));
+  }
+  GPOS_ASSIGN_OR_RETURN(const TableStatus s, ReadTableForStart(now));
+  ExpectedMotion e;
+  e.target = TargetFor(s.position(), p);
+  e.target_scanner_mm = p;
+  e.track_id = req.track_id;
+  GPOS_RETURN_IF_ERROR(CheckInTravel(now, e.target, s.limits));
+  return SendStart(now, s, e,
+                   Fmt("for point (%.1f, %.1f, %.1f) mm, track %d confirmed %.6f s", p.x(), p.y(),
+                       p.z(), req.track_id, req.confirmed_at.seconds()));
+}
+
+Status MotionGate::StartCalibrationMove(Timestamp now, const TableState& target,
+                                        const std::string& requested_by) {
+  GPOS_RETURN_IF_ERROR(CheckIdle(now, "ask again"));
+  if (!Finite(target.position_mm) || !Finite(target.height_mm)) {
+    return Refuse(now, InvalidArgumentError(Fmt("gate: calibration target must be finite, got (%g, %g) mm",
+                                                target.position_mm, target.height_mm)));
+  }
+  if (requested_by.empty()) {
+    return Refuse(now, InvalidArgumentError(
+                           "gate: a calibration move needs the installer's name or role (requested_by)"));
+  }
+  // Waived by name (there is no calibration yet, no gesture and no camera watch): calibration_ok,
+  // models_ok, camera_healthy. Never waived: the audit log and everything the table reports.
+  const std::string why = inputs_.reason.empty() ? "" : " (" + inputs_.reason + ")";
+  if (!inputs_.audit_ok)
+    return Refuse(now, FailedPreconditionError("gate: audit log not ok" + why));
+  GPOS_ASSIGN_OR_RETURN(const TableStatus s, ReadTableForStart(now));
+  ExpectedMotion e;
+  e.target = target;
+  e.calibration = true;
+  GPOS_RETURN_IF_ERROR(CheckInTravel(now, e.target, s.limits));
+  return SendStart(now, s, e,
+                   "calibration move requested by " + requested_by +
+                       " (waived: calibration, models, camera)");
 }
 
 Timestamp MotionGate::Stop(Timestamp now, GateStopCause cause, const std::string& detail) {
@@ -363,7 +407,8 @@ std::optional<std::pair<GateStopCause, std::string>> MotionGate::CheckMotion(Tim
   using R = std::pair<GateStopCause, std::string>;
   const ExpectedMotion& e = *expected_;
   if (!StatusFinite(s)) return R{GateStopCause::kLinkLost, "non-finite table status"};
-  if (!inputs_.camera_healthy) return R{GateStopCause::kCameraUnhealthy, inputs_.reason};
+  if (!e.calibration && !inputs_.camera_healthy)
+    return R{GateStopCause::kCameraUnhealthy, inputs_.reason};
   if (s.manual) return R{GateStopCause::kManualInput, "table reports manual input"};
   if (s.fault != FaultCode::kNone || s.state == TableMotionState::kFault) {
     return R{GateStopCause::kTableFault, std::string("fault ") + FaultCodeName(s.fault)};

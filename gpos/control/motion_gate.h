@@ -188,8 +188,9 @@ struct GateEvent {
 struct ExpectedMotion {
   TableState start;
   TableState target;
-  Vec3d target_scanner_mm = Vec3d::Zero();
+  Vec3d target_scanner_mm = Vec3d::Zero();  // zero for a calibration move
   int track_id = -1;
+  bool calibration = false;  // StartCalibrationMove: an installer's move, no camera watch
   uint32_t command_id = 0;
   uint32_t sequence = 0;
   Timestamp sent_at;
@@ -213,6 +214,18 @@ class MotionGate {
   const GateInputs& inputs() const { return inputs_; }
 
   Status Start(Timestamp now, const GateRequest& request);
+  // An installer's move to an absolute table state while calibrating (gpos calibrate --table):
+  // there is no calibration yet, no gesture and nothing for the camera pipeline to watch, so
+  // calibration_ok, models_ok and camera_healthy are WAIVED for this move (by name, in the command
+  // event: "calibration move requested by <requested_by> (waived: calibration, models, camera)"),
+  // and a camera turning unhealthy does not stop it. Everything else of Start() holds: idle and
+  // not latched, finite numbers, audit_ok, the link and a fresh status read (standstill, no fault,
+  // no stop latched, no manual input), inside the travel with the margin (refused, never clamped),
+  // one absolute command; and every supervision rule of Tick() (speed, direction, overshoot,
+  // stall, timeout, link, manual input, table faults) and every Stop(). The board on the table
+  // means no patient is on it (docs/calibration.md "From a live table"). InvalidArgument for a
+  // non-finite target or an empty requested_by.
+  Status StartCalibrationMove(Timestamp now, const TableState& target, const std::string& requested_by);
   TickResult Tick(Timestamp now);
   // Sends the stop at once (whatever the state) and latches; returns the time it was sent (now).
   Timestamp Stop(Timestamp now, GateStopCause cause, const std::string& detail = "");
@@ -235,6 +248,13 @@ class MotionGate {
  private:
   MotionGate(TableController* table, MotionGateOptions options);
   Status Refuse(Timestamp now, Status s);
+  // The parts of Start() that StartCalibrationMove shares: idle and not latched (17); a fresh
+  // heartbeat and status read of a table at standstill without faults (12); the travel (10); the
+  // one absolute command and the motion to supervise (1).
+  Status CheckIdle(Timestamp now, const char* again);
+  StatusOr<TableStatus> ReadTableForStart(Timestamp now);
+  Status CheckInTravel(Timestamp now, const TableState& to, const TableLimits& limits);
+  Status SendStart(Timestamp now, const TableStatus& s, ExpectedMotion e, const std::string& why);
   void AddEvent(Timestamp now, GateEventKind kind, std::string detail);
   TickResult StopFromTick(Timestamp now, GateStopCause cause, const std::string& detail);
   double ExpectedSeconds(const TableState& from, const TableState& to,

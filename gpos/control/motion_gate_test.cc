@@ -395,6 +395,70 @@ TEST_F(MotionGateTest, CameraUnhealthyDuringMotionStops) {
   EXPECT_EQ(model_->state(), TableMotionState::kStopped);
 }
 
+// gpos calibrate --table: an installer's move to an absolute table state. Waived by name:
+// calibration, models, camera. Everything the table reports, the travel and supervision still hold.
+TEST_F(MotionGateTest, CalibrationMoveWaivesOnlyCalibrationModelsAndCamera) {
+  GateInputs in;  // nothing ok but the audit log: no calibration exists yet
+  in.audit_ok = true;
+  in.reason = "no calibration";
+  gate_->SetInputs(in);
+  EXPECT_THAT(gate_->Start(now(), Request(0, 0, -300)),
+              StatusIs(StatusCode::kFailedPrecondition, HasSubstr("calibration not ok")));
+  GPOS_ASSERT_OK(gate_->StartCalibrationMove(now(), {-400.0, -300.0}, "installer"));
+  EXPECT_EQ(gate_->state(), GateState::kMoving);
+  ASSERT_TRUE(gate_->expected().has_value());
+  EXPECT_TRUE(gate_->expected()->calibration);
+  EXPECT_THAT(gate_->events().back().detail,
+              HasSubstr("calibration move requested by installer (waived: calibration, models, camera)"));
+  ASSERT_TRUE(model_->target().has_value());
+  EXPECT_DOUBLE_EQ(model_->target()->position_mm, -400.0);
+  EXPECT_DOUBLE_EQ(model_->target()->height_mm, -300.0);
+  // The camera is not watched during a calibration move: unhealthy does not stop it.
+  const TickResult r = RunFor(10.0);
+  ASSERT_TRUE(r.arrived) << r.detail;
+  EXPECT_NEAR(model_->status().position_mm, -400.0, 1.0);
+  EXPECT_NEAR(model_->status().height_mm, -300.0, 1.0);
+  EXPECT_EQ(Accepted(), 1u);
+}
+
+TEST_F(MotionGateTest, CalibrationMoveIsRefusedLikeAnyOther) {
+  GateInputs in;
+  gate_->SetInputs(in);  // no audit log: never waived
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {-400.0, -300.0}, "installer"),
+              StatusIs(StatusCode::kFailedPrecondition, HasSubstr("audit log not ok")));
+  in.audit_ok = true;
+  gate_->SetInputs(in);
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {-400.0, -300.0}, ""),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("requested_by")));
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {kNaN, -300.0}, "installer"),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("finite")));
+  const TableLimits l = model_->status().limits;
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {l.longitudinal_max_mm - 1.0, -300.0}, "installer"),
+              StatusIs(StatusCode::kOutOfRange, HasSubstr("refused, not clamped")));
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {-400.0, l.height_min_mm}, "installer"),
+              StatusIs(StatusCode::kOutOfRange, HasSubstr("height")));
+  model_->ManualInput(0.0, 5.0);
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {-400.0, -300.0}, "installer"),
+              StatusIs(StatusCode::kFailedPrecondition, HasSubstr("manual input")));
+  EXPECT_EQ(Accepted(), 0u);
+}
+
+TEST_F(MotionGateTest, CalibrationMoveIsSupervisedStoppedAndLatched) {
+  GateInputs in;
+  in.audit_ok = true;
+  gate_->SetInputs(in);
+  GPOS_ASSERT_OK(gate_->StartCalibrationMove(now(), {-600.0, -170.0}, "installer"));
+  RunFor(1.0);
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {-300.0, -170.0}, "installer"),
+              StatusIs(StatusCode::kFailedPrecondition, HasSubstr("already moving")));
+  model_->ManualInput(0.0, 5.0);
+  const TickResult r = RunFor(1.0);
+  ASSERT_TRUE(r.stopped);
+  EXPECT_EQ(r.cause, GateStopCause::kManualInput);
+  EXPECT_THAT(gate_->StartCalibrationMove(now(), {-300.0, -170.0}, "installer"),
+              StatusIs(StatusCode::kFailedPrecondition, HasSubstr("latched")));
+}
+
 TEST_F(MotionGateTest, MissedTicksStopTheTableByItselfAndTheGateLatches) {
   GPOS_ASSERT_OK(gate_->Start(now(), Request(0, 0, -500)));
   RunFor(1.0);
