@@ -181,4 +181,30 @@ Status WritePanelRecording(const std::string& dir, const TablePanel& panel, cons
   return OkStatus();
 }
 
+StatusOr<std::unique_ptr<PanelFrameSource>> PanelFrameSource::Create(const TablePanel& panel,
+                                                                      const PanelViewsOptions& o,
+                                                                      const Clock* clock) {
+  std::unique_ptr<PanelFrameSource> src(new PanelFrameSource());
+  GPOS_ASSIGN_OR_RETURN(src->plan_, PlanPanelViews(panel, o));
+  src->options_ = o;
+  src->clock_ = clock;
+  return src;
+}
+
+StatusOr<std::optional<Frame>> PanelFrameSource::Next() {
+  const FrameId id = next_id_++;
+  const Timestamp t = clock_ ? clock_->Now() : Timestamp{static_cast<int64_t>(id) * 1000000 / 30};
+  Rng sensor = Rng(options_.seed).Fork(options_.sensor_key + id);
+  SimFrame f = RenderSimFrame(plan_.spec, id, t, sensor, options_.threads);
+  Json truth = f.truth.ToJson();
+  truth["T_scanner_camera_true"] = TransformToJsonMm(plan_.spec.room.T_scanner_from_camera);
+  truth["T_scanner_panel"] = TransformToJsonMm(WorldFromTable(plan_.spec.room.table) * plan_.spec.room.panel->table_from_panel);
+  last_truth_ = std::move(truth);
+  return std::optional<Frame>(std::move(f.frame));
+}
+
+std::string PanelFrameSource::description() const {
+  return "sim:calibration seed " + std::to_string(options_.seed) + " (the board on the table, following the table)";
+}
+
 }  // namespace gpos::sim

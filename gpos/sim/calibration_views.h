@@ -18,6 +18,8 @@
 #include <vector>
 
 #include "gpos/core/status.h"
+#include "gpos/core/time.h"
+#include "gpos/io/frame_source.h"
 #include "gpos/sim/twin.h"
 
 namespace gpos::sim {
@@ -67,5 +69,38 @@ StatusOr<std::vector<SimFrame>> RenderPanelViews(const TablePanel& panel, const 
 // Renders the views and writes them as a recording in `dir`.
 Status WritePanelRecording(const std::string& dir, const TablePanel& panel, const PanelViewsOptions& o,
                            bool overwrite, PanelViews* plan_out = nullptr);
+
+// The twin's camera watching the panel on the table the way a live camera would: for calibrating
+// from a live table (gpos calibrate --table sim --source sim:calibration, docs/calibration.md
+// "From a live table"). The room, the camera (after camera_motion) and the sensor are
+// PlanPanelViews(panel, o)'s; the table is wherever SetTable last put it (the simulated table's
+// report), starting at the plan's first state. Frame i: id i, sensor noise
+// Rng(seed).Fork(sensor_key + i), timestamp clock->Now() when a clock is given (the twin and the
+// table share one virtual time), else i / 30 s. Truth per frame as in WritePanelRecording
+// (T_scanner_camera_true, T_scanner_panel). Never ends.
+class PanelFrameSource final : public io::FrameSource {
+ public:
+  static StatusOr<std::unique_ptr<PanelFrameSource>> Create(const TablePanel& panel, const PanelViewsOptions& o,
+                                                            const Clock* clock = nullptr);
+  StatusOr<std::optional<Frame>> Next() override;
+  const PinholeCamera& camera() const override { return plan_.spec.room.camera; }
+  std::optional<Isometry3d> T_scanner_from_camera() const override { return plan_.spec.room.T_scanner_from_camera; }
+  std::string description() const override;
+  bool has_depth() const override { return true; }
+  bool has_truth() const override { return true; }
+  std::optional<Json> TruthForLastFrame() const override { return last_truth_; }
+
+  void SetTable(const TableState& t) { plan_.spec.room.table = t; }
+  const TableState& table() const { return plan_.spec.room.table; }
+  const PanelViews& plan() const { return plan_; }
+
+ private:
+  PanelFrameSource() = default;
+  PanelViewsOptions options_;
+  PanelViews plan_;
+  const Clock* clock_ = nullptr;
+  FrameId next_id_ = 0;
+  std::optional<Json> last_truth_;
+};
 
 }  // namespace gpos::sim

@@ -123,5 +123,35 @@ TEST(PanelViewsTest, ThePanelIsRenderedAndMovesWithTheTable) {
   EXPECT_LT(std::abs(b.y() - a.y()), 0.5 * (b.x() - a.x()));
 }
 
+// The live twin (gpos calibrate --table sim): the board where the table was put, frame for frame
+// the same as the planned views of the same table states.
+TEST(PanelFrameSourceTest, RendersTheBoardWhereverTheTableIs) {
+  PanelViewsOptions o;
+  o.seed = 3;
+  o.width_px = 320;
+  o.height_px = 240;
+  o.positions = 2;
+  GPOS_ASSERT_OK_AND_ASSIGN(std::vector<SimFrame> views, RenderPanelViews(Panel(), o));
+  GPOS_ASSERT_OK_AND_ASSIGN(PanelViews plan, PlanPanelViews(Panel(), o));
+  ManualClock clock(Timestamp{2500000});
+  GPOS_ASSERT_OK_AND_ASSIGN(auto src, PanelFrameSource::Create(Panel(), o, &clock));
+  EXPECT_EQ(src->table().position_mm, plan.tables[0].position_mm);
+  EXPECT_EQ(src->T_scanner_from_camera()->matrix(), plan.spec.room.T_scanner_from_camera.matrix());
+  for (int i = 0; i < 2; ++i) {
+    src->SetTable(plan.tables[i]);
+    GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
+    ASSERT_TRUE(f.has_value());
+    EXPECT_EQ(f->id, static_cast<FrameId>(i));
+    EXPECT_EQ(f->timestamp.us, 2500000);  // the shared clock's time
+    EXPECT_EQ(cv::norm(f->color, views[i].frame.color, cv::NORM_INF), 0.0) << "view " << i;
+    EXPECT_EQ(cv::norm(f->depth, views[i].frame.depth, cv::NORM_INF), 0.0) << "view " << i;
+    ASSERT_TRUE(f->table.has_value());
+    EXPECT_EQ(f->table->position_mm, plan.tables[i].position_mm);
+    ASSERT_TRUE(src->TruthForLastFrame().has_value());
+    EXPECT_TRUE(src->TruthForLastFrame()->contains("T_scanner_panel"));
+  }
+  EXPECT_NE(plan.tables[0].position_mm, plan.tables[1].position_mm);
+}
+
 }  // namespace
 }  // namespace gpos::sim
