@@ -3,12 +3,15 @@
 // the table state of every frame), write the calibration file (with its sha256), and
 // `gpos calibrate --check`: verify a stored calibration against one new view, failing loudly when
 // the camera has moved by more than 2 mm at the table. docs/calibration.md.
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
+#include "apps/gpos/calibrate_live.h"
 #include "apps/gpos/commands.h"
+#include "apps/gpos/motion_link.h"
 #include "gpos/calib/calibration_file.h"
 #include "gpos/calib/charuco_calibration.h"
 #include "gpos/calib/depth_reference.h"
@@ -27,6 +30,9 @@ struct CalibrateArgs {
   calib::SolveOptions solve;
   double max_mm = calib::kMaxCheckDisplacementMm;
   double max_residual_mm = calib::kMaxAcceptedResidualMm;
+  // From a live table (calibrate_live.h): the views are taken, then solved or checked as above.
+  std::string table, source, tables, key_file, audit, installer = "installer";
+  double settle_s = 0.5;
 };
 
 std::string Fixed(double v, int digits = 3) {
@@ -173,6 +179,56 @@ Status RunCheck(const CalibrateArgs& a) {
   return OkStatus();
 }
 
+
+// Rotation angle (degrees) and translation (mm) of a^-1 b.
+std::pair<double, double> TransformError(const Isometry3d& a, const Isometry3d& b) {
+  const Isometry3d d = a.inverse() * b;
+  const double c = std::clamp((d.rotation().trace() - 1.0) * 0.5, -1.0, 1.0);
+  return {std::acos(c) * 180.0 / M_PI, d.translation().norm() * 1000.0};
+}
+
+// gpos calibrate --table T --source S: take the views from the live table, then solve (or check).
+Status RunLive(CalibrateArgs a) {
+  LiveViewsOptions o;
+  o.table = a.table;
+  o.source = a.source;
+  o.settle_s = a.settle_s;
+  o.installer = a.installer;
+  o.views_dir = a.views;
+  o.overwrite = a.overwrite;
+  o.board = a.board;
+  if (!a.key_file.empty()) {
+    GPOS_ASSIGN_OR_RETURN(o.mac_key, ReadKeyFile(a.key_file));
+  }
+  if (!a.tables.empty()) {
+    GPOS_ASSIGN_OR_RETURN(o.tables, ParseTableStates(a.tables, "--tables"));
+  }
+  if (!a.check && o.tables.empty())
+    return InvalidArgumentError("calibrate --table: --tables POSITION:HEIGHT,... (mm) is required: the table states "
+                                "where the camera sees the whole board (at least --min-views of them)");
+  if (!a.check && static_cast<int>(o.tables.size()) < a.solve.min_views)
+    return InvalidArgumentError("calibrate --table: --tables gives " + std::to_string(o.tables.size()) +
+                                " table states, fewer than --min-views " + std::to_string(a.solve.min_views));
+  if (a.check && o.tables.size() > 1)
+    return InvalidArgumentError("calibrate --check --table: at most one table state in --tables (the check's view)");
+  if (a.views.empty())
+    return InvalidArgumentError("calibrate --table: --views DIR (where the views taken are written) is required");
+  if (!a.check && a.out.empty()) return InvalidArgumentError("calibrate: --out FILE is required");
+  if (a.check && a.calib.empty()) return InvalidArgumentError("calibrate --check: --calib FILE is required");
+  o.audit_path = a.audit.empty() ? a.views + ".audit.jsonl" : a.audit;
+  GPOS_ASSIGN_OR_RETURN(LiveViewsResult r, CaptureLiveViews(o));
+  std::cout << r.moves << " calibration moves, " << Fixed(r.motion_s, 1) << " s of table motion\n";
+  a.frames.clear();
+  a.frame = 0;
+  Status s = a.check ? RunCheck(a) : RunCalibrate(a);
+  if (s.ok() && !a.check && r.twin_truth) {
+    GPOS_ASSIGN_OR_RETURN(calib::Calibration cal, calib::LoadCalibration(a.out));
+    const auto [deg, mm] = TransformError(*r.twin_truth, cal.T_scanner_camera);
+    std::cout << "against the twin's true camera: " << Fixed(mm) << " mm, " << Fixed(deg, 4) << " deg\n";
+  }
+  return s;
+}
+
 }  // namespace
 
 void AddCalibrateCommand(CLI::App& app) {
@@ -208,6 +264,20 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("--max-residual-mm", a.max_residual_mm, "acceptance (SAFETY 9): residual RMS at most, mm")
       ->capture_default_str();
   cmd->add_option("--max-mm", a.max_mm, "--check: largest board displacement at the table, mm")->capture_default_str();
+  cmd->add_option("--table", a.table,
+                  "take the views from a live table instead: modbus://HOST:PORT, or sim (a simulated table that the "
+                  "twin's --source sim:calibration sees); the table is moved through the motion gate");
+  cmd->add_option("--source", a.source,
+                  "--table: the camera (a frame source, see gpos run --help), or the twin's board: "
+                  "sim:calibration[?seed=S][&camera_shift_mm=X,Y,Z][&resolution=WxH]");
+  cmd->add_option("--tables", a.tables,
+                  "--table: where to take the views, POSITION:HEIGHT mm, comma separated (-450:-325,-1000:-600,...); "
+                  "--check: at most one (default: where the table is)");
+  cmd->add_option("--settle-s", a.settle_s, "--table: standstill before each view, s")->capture_default_str();
+  cmd->add_option("--installer", a.installer, "--table: who moves the table (audit log, gate)")->capture_default_str();
+  cmd->add_option("--key-file", a.key_file, "--table: the table's command MAC key (default: table-sim's development key)");
+  cmd->add_option("--audit", a.audit, "--table: the audit log to append to (default: VIEWS.audit.jsonl)");
+  cmd->add_flag("--overwrite", a.overwrite, "--table: replace an existing --views recording");
   cmd->footer(
       "Examples:\n"
       "  gpos simulate calibration --seed 1 --positions 8 --out runs/calib_views\n"
@@ -217,6 +287,13 @@ void AddCalibrateCommand(CLI::App& app) {
       "  gpos simulate calibration --seed 1 --tables=-600:-300 --camera-shift-mm 3,0,0 --out runs/calib_moved\n"
       "  gpos calibrate --check --calib runs/calib.json --views runs/calib_moved     # fails: moved 3 mm\n"
       "  gpos calibrate --views DIR --out calib.json --board board.json --camera factory_intrinsics.json\n"
+      "From a live table (the table moves to each --tables state; the views get the states it reports):\n"
+      "  gpos calibrate --table sim --source \"sim:calibration?seed=1\" --views runs/calib_live --out runs/calib.json \\\n"
+      "      --tables=-450:-325,-975:-575,-975:-125,-150:-500,-150:-175,-975:-450\n"
+      "  gpos calibrate --check --calib runs/calib.json --table sim --views runs/calib_live_check \\\n"
+      "      --source \"sim:calibration?seed=1&camera_shift_mm=3,0,0\" --tables=-600:-300          # fails: moved 3 mm\n"
+      "  gpos calibrate --table modbus://10.0.0.5:502 --key-file table.key --source openni2: --views DIR --out calib.json \\\n"
+      "      --tables=-450:-325,-975:-575,-150:-500,-150:-175\n"
       "The board lies face up in its jig (docs/calibration.md): x along the table away from the bore,\n"
       "its first edge --jig-gap-mm from the table's head end, centred across the table.");
   cmd->callback([sx, sy, sq, mk, dc, gap, lat, th, board_file] {
@@ -251,7 +328,10 @@ void AddCalibrateCommand(CLI::App& app) {
         }
       }
     }
-    Status s = a.check ? RunCheck(a) : RunCalibrate(a);
+    if (a.table.empty() && (!a.source.empty() || !a.tables.empty() || !a.key_file.empty() || !a.audit.empty()))
+      return Fail(InvalidArgumentError(
+          "calibrate: --source, --tables, --key-file and --audit take the views from a live table: give --table too"));
+    Status s = !a.table.empty() ? RunLive(a) : a.check ? RunCheck(a) : RunCalibrate(a);
     if (!s.ok()) return Fail(s);
   });
 }

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "apps/gpos/calibrate_live.h"
 #include "apps/gpos/commands.h"
 #include "apps/gpos/run_loop.h"
 #include "gpos/calib/charuco_calibration.h"
@@ -221,16 +222,9 @@ void AddSimulateCommand(CLI::App& app) {
       o.height_px = wh->second;
       o.tables.clear();
       if (!tables.empty()) {
-        std::stringstream ss(tables);
-        std::string item;
-        while (std::getline(ss, item, ',')) {
-          double p = 0, h = 0;
-          char colon = 0, extra = 0;
-          std::stringstream is(item);
-          if (!(is >> p >> colon >> h) || colon != ':' || (is >> extra) || !std::isfinite(p) || !std::isfinite(h))
-            return Fail(InvalidArgumentError("--tables: '" + item + "' is not POSITION:HEIGHT (mm)"));
-          o.tables.push_back(TableState{p, h});
-        }
+        auto t = ParseTableStates(tables, "--tables");
+        if (!t.ok()) return Fail(t.status());
+        o.tables = *t;
       }
       o.camera_motion = Isometry3d::Identity();
       if (!shift.empty()) {
@@ -241,17 +235,10 @@ void AddSimulateCommand(CLI::App& app) {
           return Fail(InvalidArgumentError("--camera-shift-mm: '" + shift + "' is not X,Y,Z (mm)"));
         o.camera_motion.translation() = Vec3d(x, y, z) * 1e-3;
       }
-      auto img = calib::DrawBoard(board, texels_per_mm);
-      if (!img.ok()) return Fail(img.status());
-      auto tex = sim::MakePanelTexture(*img, board.width_mm() * 1e-3, board.height_mm() * 1e-3,
-                                       print_blur_mm * texels_per_mm);
-      if (!tex.ok()) return Fail(tex.status());
-      sim::TablePanel panel;
-      panel.image = *tex;
-      panel.table_from_panel = board.T_table_board();
-      panel.thickness_m = board.thickness_mm * 1e-3;
+      auto panel = BoardPanel(board, texels_per_mm, print_blur_mm);
+      if (!panel.ok()) return Fail(panel.status());
       sim::PanelViews plan;
-      Status s = sim::WritePanelRecording(out, panel, o, overwrite, &plan);
+      Status s = sim::WritePanelRecording(out, *panel, o, overwrite, &plan);
       if (!s.ok()) return Fail(s);
       std::cout << "board: " << board.Describe() << "\n";
       for (size_t i = 0; i < plan.tables.size(); ++i)

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "gpos/core/json.h"
@@ -215,4 +216,78 @@ TEST(CliTest, CalibrateAndCheck) {
   EXPECT_FALSE(fs::exists(dir.str() + "/c2.json"));
   CliRun h = Gpos("calibrate --help");
   for (const char* o : {"--views", "--check", "--board", "--square-mm", "=110", "Examples"}) EXPECT_THAT(h.out, HasSubstr(o));
+}
+
+// gpos calibrate --table (docs/calibration.md "From a live table"), end to end on the twin: the
+// simulated table is moved through the motion gate to each --tables state, the twin's camera sees
+// the board where the table reports itself, and the views solve to the twin's true camera within
+// 1 mm and 0.1 deg. The views are a recording (solving it again gives the same transform), every
+// move is in the audit log, and a moved camera fails the live --check.
+TEST(CliTest, CalibrateFromALiveTable) {
+  TempDir dir;
+  const std::string views = dir.str() + "/live", calib = dir.str() + "/calib.json";
+  CliRun r = Gpos("calibrate --table sim --source \"sim:calibration?seed=1\" --views " + views + " --out " + calib +
+                  " --tables=-450:-325,-975:-575,-150:-500,-975:-125");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("4 calibration moves"));
+  EXPECT_THAT(r.out, HasSubstr("as a calibration move requested by installer (waived: calibration, models, camera)"));
+  EXPECT_THAT(r.out, HasSubstr("view 4 taken: the table reports -975.0 / -125.0 mm"));
+  const size_t at = r.out.find("against the twin's true camera: ");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  double mm = 99, deg = 99;
+  ASSERT_EQ(std::sscanf(r.out.c_str() + at, "against the twin's true camera: %lf mm, %lf deg", &mm, &deg), 2);
+  EXPECT_LT(mm, 1.0);
+  EXPECT_LT(deg, 0.1);
+  // The audit log: the header, every gate event, one record per view with the reported state.
+  std::ifstream audit(views + ".audit.jsonl");
+  int commands = 0, arrivals = 0, view_records = 0;
+  for (std::string line; std::getline(audit, line);) {
+    const gpos::Json j = gpos::Json::parse(line);
+    if (j["record"] == "gate" && j["kind"] == "command") ++commands;
+    if (j["record"] == "gate" && j["kind"] == "arrived") ++arrivals;
+    if (j["record"] == "view") ++view_records;
+  }
+  EXPECT_EQ(commands, 4);
+  EXPECT_EQ(arrivals, 4);
+  EXPECT_EQ(view_records, 4);
+  // The views are an ordinary recording of the board: solved offline, the same camera.
+  r = Gpos("calibrate --views " + views + " --out " + dir.str() + "/again.json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  auto a = gpos::ReadJsonFile(calib), b = gpos::ReadJsonFile(dir.str() + "/again.json");
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ((*a)["T_scanner_camera"], (*b)["T_scanner_camera"]);
+  // The live check: where the table is (no move), and a camera knocked by 3 mm after a move.
+  r = Gpos("calibrate --check --calib " + calib + " --table sim --source \"sim:calibration?seed=1\" --views " +
+           dir.str() + "/same");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("the table stays where it is"));
+  EXPECT_THAT(r.out, HasSubstr("check passed"));
+  r = Gpos("calibrate --check --calib " + calib + " --table sim --source \"sim:calibration?seed=1&camera_shift_mm=3,0,0\"" +
+           " --tables=-600:-300 --views " + dir.str() + "/moved");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("calibration check FAILED"));
+  // Refusals: out of travel (refused, never clamped: nothing written), bad states, wrong pairings.
+  r = Gpos("calibrate --table sim --source sim:calibration --views " + dir.str() + "/far --out " + dir.str() +
+           "/far.json --tables=-450:-325,-975:-600,-150:-500");
+  EXPECT_NE(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("outside travel"));
+  EXPECT_THAT(r.out, HasSubstr("refused, not clamped"));
+  EXPECT_FALSE(fs::exists(dir.str() + "/far"));
+  EXPECT_FALSE(fs::exists(dir.str() + "/far.json"));
+  r = Gpos("calibrate --table sim --source sim:calibration --views " + dir.str() + "/x --out " + dir.str() +
+           "/x.json --tables=-450:-325,-975:x,-150:-500");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("--tables: '-975:x' is not POSITION:HEIGHT"));
+  r = Gpos("calibrate --table sim --source " + views + " --views " + dir.str() + "/x --out " + dir.str() +
+           "/x.json --tables=-450:-325,-975:-575,-150:-500");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("only the twin's camera sees"));
+  r = Gpos("calibrate --source sim:calibration --views " + dir.str() + "/x --out " + dir.str() + "/x.json");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("give --table too"));
+  r = Gpos("calibrate --table sim --source \"sim:calibration?sed=1\" --views " + dir.str() + "/x --out " + dir.str() +
+           "/x.json --tables=-450:-325,-975:-575,-150:-500");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("unknown key 'sed'"));
+  EXPECT_FALSE(fs::exists(dir.str() + "/x.json"));
 }
