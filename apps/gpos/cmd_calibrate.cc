@@ -15,6 +15,7 @@
 #include "gpos/calib/calibration_file.h"
 #include "gpos/calib/charuco_calibration.h"
 #include "gpos/calib/depth_reference.h"
+#include "gpos/calib/room_pose.h"
 #include "gpos/io/recording.h"
 
 namespace gpos::cli {
@@ -163,6 +164,19 @@ Status RunCheck(const CalibrateArgs& a) {
       std::cout << "depth scale against the room: " << (e.valid ? Fixed(e.scale, 4) : std::string("unverified")) << " ("
                 << e.n_cells << " room cells, " << Fixed(100 * e.support, 0) << " % agree)\n";
       if (!e.ok) depth_fail = e.reason;
+      // The camera's pose against the room (room_pose.h, what gpos run checks on every frame),
+      // with the board's corners as the points at the table.
+      std::vector<Vec3d> pts;
+      const Isometry3d cam_from_board = cal.T_scanner_camera.inverse() * calib::T_scanner_board(a.board, v.table);
+      for (int id = 0; id < a.board.corner_count(); ++id) pts.push_back(cam_from_board * a.board.Corner(id));
+      const calib::CameraMotionEstimate m =
+          calib::EstimateCameraMotion(depths[0], *cal.depth_reference, cal.camera, pts);
+      if (m.valid)
+        std::cout << "camera pose against the room: moved " << Fixed(m.displacement_mm) << " mm at the board ("
+                  << Fixed(m.translation_mm) << " mm, " << Fixed(m.rotation_deg, 4) << " deg; " << m.n_inliers << " of "
+                  << m.n_cells << " room cells, " << Fixed(m.rms_mm, 2) << " mm RMS)\n";
+      else
+        std::cout << "camera pose against the room: " << m.reason << "\n";
     }
   } else {
     std::cout << "depth scale: " << a.calib << " has no depth reference (re-run gpos calibrate)\n";

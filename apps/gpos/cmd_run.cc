@@ -47,6 +47,10 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--light-file", a.light_file, "write the warning light's state (off, pending, warning, moving, stopped, "
                                                 "fault) to this file on every change");
   cmd->add_option("--calib", a.calib, "calibration file (gpos calibrate); default: the source's own transform");
+  cmd->add_option("--camera-moved-mm", a.camera_moved_mm,
+                  "a camera displaced by more than this at the table (against the room's depth since calibration) "
+                  "is a camera fault: nothing moves; a motion stops")
+      ->capture_default_str();
   cmd->add_option("--bore-radius-mm", a.bore_zone.radius_mm,
                   "bore-entry zone (SAFETY 15): the bore's radius, mm (the twin's room sets its own)")
       ->capture_default_str();

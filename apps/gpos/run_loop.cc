@@ -19,6 +19,7 @@
 #include "apps/gpos/motion_link.h"
 #include "gpos/calib/calibration_file.h"
 #include "gpos/calib/depth_reference.h"
+#include "gpos/calib/room_pose.h"
 #include "gpos/core/progress.h"
 #include "gpos/eval/stats.h"
 #include "gpos/io/fault_source.h"
@@ -229,13 +230,40 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       std::cerr << "warning: " << depth_scale_missing << ": nothing will move\n";
     }
   }
-  // The camera's verdict with the depth scale's folded in.
+  // The camera's pose against the same room (calib/room_pose.h, SAFETY 9): a camera knocked since
+  // its calibration makes every target wrong by the displacement at the table, so it counts as a
+  // camera fault too (refused; a motion stops). The points at the table: the box where targets are
+  // measured, x +-250 mm, y -200..100 mm, z -2500..-400 mm (scanner frame).
+  std::optional<calib::CameraMotionMonitor> camera_pose;
+  std::vector<double> camera_pose_mm;
+  int camera_pose_bad_checks = 0, camera_pose_estimates = 0;
+  {
+    const std::optional<Isometry3d> T = cal ? std::optional<Isometry3d>(cal->T_scanner_camera) : src->T_scanner_from_camera();
+    if (depth_scale && T) {
+      std::vector<Vec3d> pts;
+      for (double x : {-0.25, 0.0, 0.25})
+        for (double y : {-0.2, 0.1})
+          for (double z : {-2.5, -1.75, -1.0, -0.4}) pts.push_back(T->inverse() * Vec3d(x, y, z));
+      calib::CameraMotionOptions co;
+      co.max_displacement_mm = a.camera_moved_mm;
+      GPOS_ASSIGN_OR_RETURN(calib::CameraMotionMonitor m,
+                            calib::CameraMotionMonitor::Create(depth_scale->reference(), cal ? cal->camera : src->camera(), pts, co));
+      camera_pose = std::move(m);
+      std::cerr << "camera pose: checked against the same room every " << co.estimate_every << " frames (a camera moved by more than "
+                << a.camera_moved_mm << " mm at the table is a fault)\n";
+    }
+  }
+  // The camera's verdict with the depth scale's and the camera pose's folded in.
   std::vector<double> depth_scales;
   int depth_scale_bad_checks = 0;
   auto with_depth_scale = [&](workflow::CameraVerdict v) {
     std::string why = depth_scale_missing;
     if (depth_scale && !depth_scale->last().healthy)
       why = depth_scale->last().reason.empty() ? "depth scale not yet verified" : depth_scale->last().reason;
+    if (camera_pose && !camera_pose->last().healthy) {
+      const std::string r = camera_pose->last().reason.empty() ? "camera position not yet verified" : camera_pose->last().reason;
+      why = why.empty() ? r : why + "; " + r;
+    }
     if (!why.empty()) {
       v.healthy = false;
       v.reason = v.reason.empty() ? why : v.reason + "; " + why;
@@ -604,6 +632,14 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       if (dv.estimate.valid) depth_scales.push_back(dv.estimate.scale);
       depth_scale_bad_checks += !dv.estimate.ok;
     }
+    if (camera_pose) {
+      const calib::CameraMotionVerdict cv = camera_pose->OnFrame(frame.depth);
+      if (camera_pose->estimates() != camera_pose_estimates) {
+        camera_pose_estimates = camera_pose->estimates();
+        if (cv.estimate.valid) camera_pose_mm.push_back(cv.estimate.displacement_mm);
+        camera_pose_bad_checks += cv.estimate.valid && !cv.estimate.ok;  // over the limit
+      }
+    }
     const workflow::CameraVerdict verdict = with_depth_scale(camera_health.OnFrame(
         {frame.id, frame.timestamp, faulty ? faulty->last_depth_capture() : std::nullopt, now, io::FrameFingerprint(frame)}));
     const bool camera_healthy = verdict.healthy;
@@ -812,6 +848,17 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       ds["scale_max"] = sc.back();
     }
     summary["depth_scale"] = ds;
+    Json cp = {{"estimates", camera_pose_estimates}, {"bad_estimates", camera_pose_bad_checks},
+               {"unverified", camera_pose ? camera_pose->unverified() : 0},
+               {"limit_mm", camera_pose ? Json(a.camera_moved_mm) : Json(nullptr)}};
+    if (!camera_pose_mm.empty()) {
+      std::vector<double> v = camera_pose_mm;
+      std::sort(v.begin(), v.end());
+      cp["displacement_median_mm"] = v[v.size() / 2];
+      cp["displacement_max_mm"] = v.back();
+    }
+    if (camera_pose && !camera_pose->last().healthy) cp["last_reason"] = camera_pose->last().reason;
+    summary["camera_pose"] = cp;
   }
   summary["bore_zone"] = {{"face_z_mm", bore.face_z_mm}, {"radius_mm", bore.radius_mm}, {"margin_mm", bore.margin_mm},
                           {"front_mm", bore.front_mm}, {"inside_mm", bore.inside_mm},

@@ -66,6 +66,11 @@ struct RunArgs {
   std::string software = "gpos run";     // for the audit header
   workflow::CameraHealthOptions camera;  // SAFETY 11
   pipeline::BoreZone bore_zone;          // SAFETY 15 (face and radius: the table's / the twin's room)
+  // The camera's pose against the room (calib/room_pose.h): a fault above this displacement at the
+  // table. 2.5 mm: at 640x480 the estimate of an unmoved camera stays under 1.2 mm on the twin
+  // (dark rooms and people included) and a 3 mm knock reads 2.2-3.3 mm, so a knock of about 3 mm
+  // or more is caught; `gpos calibrate --check` measures 2 mm with the board at full resolution.
+  double camera_moved_mm = 2.5;
   // Prompts (events.h): a sound command template run on pending, confirmed, warning, moving,
   // done, cancelled, stop and fault ("espeak-ng '{text}'"; "" = none), and a light file.
   std::string sound_command;

@@ -197,6 +197,11 @@ Json DepthScaleEstimate::ToJson() const {
   return Json{{"valid", valid}, {"ok", ok}, {"scale", scale}, {"support", support}, {"n_cells", n_cells}, {"reason", reason}};
 }
 
+uint16_t RoomCellDepth(const cv::Mat& depth_mm, const DepthReference& ref, int cx, int cy, double min_valid_fraction,
+                       std::vector<uint16_t>& buf) {
+  return CellDepth(depth_mm, ref.cell_px, cx, cy, min_valid_fraction, buf, ref.sample_step);
+}
+
 DepthScaleEstimate EstimateDepthScale(const cv::Mat& d, const DepthReference& ref, const DepthScaleOptions& o) {
   DepthScaleEstimate e;
   if (Status s = o.Validate(); !s.ok()) {

@@ -81,6 +81,12 @@ StatusOr<DepthReference> DepthReferenceFromJson(const Json& j, const std::string
 StatusOr<DepthReference> BuildDepthReference(const std::vector<cv::Mat>& depth_views,
                                              const DepthReferenceOptions& o = {});
 
+// The depth (mm) of cell (cx, cy) of `depth_mm` as the reference reads its cells (the median of
+// every sample_step-th pixel, 0 when fewer than min_valid_fraction are valid). `buf` is scratch;
+// the image must be CV_16UC1 of the reference's size (not checked here).
+uint16_t RoomCellDepth(const cv::Mat& depth_mm, const DepthReference& ref, int cx, int cy, double min_valid_fraction,
+                       std::vector<uint16_t>& buf);
+
 struct DepthScaleOptions {
   double min_valid_fraction = 0.5;  // a cell's depth in the frame needs this share of valid pixels
   int min_cells = 150;              // room cells with a depth in the frame

@@ -370,7 +370,7 @@ Status MotionGate::StartCalibrationMove(Timestamp now, const TableState& target,
   e.calibration = true;
   GPOS_RETURN_IF_ERROR(CheckInTravel(now, e.target, s.limits));
   return SendStart(now, s, e,
-                   "calibration move requested by " + requested_by +
+                   "as a calibration move requested by " + requested_by +
                        " (waived: calibration, models, camera)");
 }
 

@@ -409,7 +409,7 @@ TEST_F(MotionGateTest, CalibrationMoveWaivesOnlyCalibrationModelsAndCamera) {
   ASSERT_TRUE(gate_->expected().has_value());
   EXPECT_TRUE(gate_->expected()->calibration);
   EXPECT_THAT(gate_->events().back().detail,
-              HasSubstr("calibration move requested by installer (waived: calibration, models, camera)"));
+              HasSubstr("as a calibration move requested by installer (waived: calibration, models, camera)"));
   ASSERT_TRUE(model_->target().has_value());
   EXPECT_DOUBLE_EQ(model_->target()->position_mm, -400.0);
   EXPECT_DOUBLE_EQ(model_->target()->height_mm, -300.0);

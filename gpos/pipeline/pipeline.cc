@@ -68,6 +68,7 @@ Json FrameResult::ToJson() const {
       j["ok_score"] = h.est.ok_prob;
       j["ok"] = h.ok;
       j["hagrid_class"] = h.est.hagrid_class;
+      j["hagrid_ok_prob"] = h.est.hagrid_prob[6];  // HaGRID class 6 is "ok" (data/hagrid.h)
       j["ring_px"] = Vec(h.ring_px);
       j["ring_px_smoothed"] = Vec(h.ring_px_smoothed);
       Json kp = Json::array();

@@ -156,6 +156,7 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
   GPOS_RETURN_IF_ERROR(domain.Validate());
   ScenarioPlayer p;
   p.info_ = info;
+  p.options_ = options;
   p.seed_ = seed;
   Rng rng(seed ^ 0x5CE7A410ULL);
 
@@ -380,6 +381,8 @@ SceneSpec ScenarioPlayer::SpecAt(double t_s, const TableState& table) const {
 SimFrame ScenarioPlayer::Render(int frame, const TableState& table, int threads) const {
   double t = frame / fps_;
   SceneSpec s = SpecAt(t, table);
+  if (t >= options_.camera_motion_at_s && !options_.camera_motion.matrix().isIdentity())
+    s.room.T_scanner_from_camera = options_.camera_motion * s.room.T_scanner_from_camera;
   Rng sensor = Rng(seed_).Fork(0xF00D0000ULL + static_cast<uint64_t>(frame));
   return RenderSimFrame(s, frame, TimeOf(frame), sensor, threads);
 }

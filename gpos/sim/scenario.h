@@ -51,6 +51,12 @@ struct ScenarioOptions {
   // two_technicians, two_ok, partial_occlusion, bore_reach); hold-to-run (SAFETY 14) needs the hand to stay
   // through the whole table motion.
   double hold_s = 0;
+  // The camera knocked: from camera_motion_at_s on, frames are rendered with world_from_camera' =
+  // camera_motion * world_from_camera (a scanner-frame displacement, as PanelViewsOptions). The
+  // base spec, the room's reference views and the source's T_scanner_from_camera keep the camera
+  // where it was calibrated: the calibration is now stale (calib/room_pose.h must notice).
+  Isometry3d camera_motion = Isometry3d::Identity();
+  double camera_motion_at_s = 0;
 };
 
 class ScenarioPlayer {
@@ -88,6 +94,7 @@ class ScenarioPlayer {
   std::vector<Isometry3d> rest_;
   std::optional<std::pair<double, double>> ok_hold_;
   std::optional<Vec3d> target_mm_;
+  ScenarioOptions options_;
 };
 
 }  // namespace gpos::sim

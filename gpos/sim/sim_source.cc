@@ -3,7 +3,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cmath>
 #include <cstdlib>
+#include <sstream>
 
 #include "gpos/sim/rng.h"
 #include "gpos/sim/twin.h"
@@ -11,7 +13,7 @@
 namespace gpos::sim {
 
 StatusOr<std::unique_ptr<SimFrameSource>> SimFrameSource::Open(const std::string& rest, int threads) {
-  GPOS_ASSIGN_OR_RETURN(io::SourceQuery q, io::ParseSourceQuery(rest, {"seed", "hold"}));
+  GPOS_ASSIGN_OR_RETURN(io::SourceQuery q, io::ParseSourceQuery(rest, {"seed", "hold", "camera_shift_mm", "camera_shift_at"}));
   const std::string name = q.target;
   uint64_t seed = 0;
   if (auto it = q.options.find("seed"); it != q.options.end()) {
@@ -25,12 +27,33 @@ StatusOr<std::unique_ptr<SimFrameSource>> SimFrameSource::Open(const std::string
   GPOS_ASSIGN_OR_RETURN(so.hold_s, q.Number("hold", 0.0));
   if (so.hold_s < 0 || so.hold_s > 600)
     return InvalidArgumentError("sim:" + rest + ": hold must be in [0, 600] s (0: the scenario's own)");
+  std::string shift_text;
+  if (auto it = q.options.find("camera_shift_mm"); it != q.options.end()) {
+    shift_text = it->second;
+    double x = 0, y = 0, z = 0;
+    char c1 = 0, c2 = 0, extra = 0;
+    std::istringstream is(shift_text);
+    if (!(is >> x >> c1 >> y >> c2 >> z) || c1 != ',' || c2 != ',' || (is >> extra) || !std::isfinite(x) ||
+        !std::isfinite(y) || !std::isfinite(z) || std::fabs(x) > 100 || std::fabs(y) > 100 || std::fabs(z) > 100)
+      return InvalidArgumentError("sim:" + rest + ": camera_shift_mm must be X,Y,Z in mm (each within 100), got '" +
+                                  shift_text + "'");
+    so.camera_motion.translation() = Vec3d(x, y, z) * 1e-3;
+  }
+  GPOS_ASSIGN_OR_RETURN(so.camera_motion_at_s, q.Number("camera_shift_at", 0.0));
+  if (so.camera_motion_at_s < 0) return InvalidArgumentError("sim:" + rest + ": camera_shift_at must be >= 0 s");
+  if (q.options.count("camera_shift_at") && shift_text.empty())
+    return InvalidArgumentError("sim:" + rest + ": camera_shift_at needs camera_shift_mm");
   GPOS_ASSIGN_OR_RETURN(ScenarioPlayer player, ScenarioPlayer::Create(name, seed, DomainOptions{}, so));
   auto src = std::unique_ptr<SimFrameSource>(new SimFrameSource());
   src->player_ = std::make_unique<ScenarioPlayer>(std::move(player));
   src->name_ = name;
   src->seed_ = seed;
   src->hold_s_ = so.hold_s;
+  if (!shift_text.empty()) {
+    char at[48] = "";
+    if (so.camera_motion_at_s > 0) std::snprintf(at, sizeof(at), "&camera_shift_at=%g", so.camera_motion_at_s);
+    src->extra_ = "&camera_shift_mm=" + shift_text + at;
+  }
   src->threads_ = threads;
   src->table_ = src->player_->initial_table();
   return src;
@@ -71,7 +94,7 @@ std::vector<cv::Mat> SimFrameSource::RenderRoomDepthViews(int n) const {
 std::string SimFrameSource::description() const {
   char hold[32] = "";
   if (hold_s_ > 0) std::snprintf(hold, sizeof(hold), "&hold=%g", hold_s_);
-  return "sim:" + name_ + "?seed=" + std::to_string(seed_) + hold + " (" + std::to_string(player_->frame_count()) +
+  return "sim:" + name_ + "?seed=" + std::to_string(seed_) + hold + extra_ + " (" + std::to_string(player_->frame_count()) +
          " frames, digital twin)";
 }
 

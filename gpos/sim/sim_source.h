@@ -1,6 +1,9 @@
 // gpos/sim/sim_source.h: the digital twin as a live frame source, "sim:SCENARIO[?seed=S][&hold=H]"
 // (hold: the confirming technician's OK lasts H s instead of the scenario's own, e.g. to keep the
-// hold-to-run enable through a whole table motion; see ScenarioOptions).
+// hold-to-run enable through a whole table motion; see ScenarioOptions)
+// [&camera_shift_mm=X,Y,Z[&camera_shift_at=S]] (the camera knocked by X,Y,Z mm, scanner frame, from
+// S s on (default 0): frames show the moved camera while T_scanner_from_camera and the room's
+// reference views keep the calibrated one — a stale calibration, for calib/room_pose.h).
 //
 // Each Next() renders the scenario's next frame (30 FPS timeline) with its ground truth. The
 // table position used for rendering can be changed between frames (SetTable), so a closed loop
@@ -47,6 +50,7 @@ class SimFrameSource : public io::FrameSource {
   std::string name_;
   uint64_t seed_ = 0;
   double hold_s_ = 0;
+  std::string extra_;  // the camera shift options, for description()
   int next_ = 0;
   int threads_ = 1;
   TableState table_;

@@ -183,6 +183,23 @@ TEST(ClosedLoopTest, DepthScaleBiasFromTheStartNeverMoves) {
 // SAFETY 15: 1 s into the motion the second technician reaches towards the bore (bore_reach,
 // seed 3: confirmed at 4.87 s, moving from 5.9 s); the hand is found in the bore-entry zone and the
 // table stops with that cause, latched (no arrival). 240 frames (8 s) are enough.
+// The camera knocked 15 mm (up) since calibration: its frames are sharp and healthy, but the room's
+// depth shows the camera elsewhere (calib/room_pose.h), so nothing moves. 200 frames (6.7 s):
+// without the knock the motion starts at 6.0 s.
+TEST(ClosedLoopTest, CameraKnockedSinceCalibrationNeverMoves) {
+  TempDir dir;
+  const LoopRun r = Gpos("--source 'sim:ok_hold?seed=3&camera_shift_mm=0,15,0' --enable trigger --limit 200", dir.str());
+  ASSERT_TRUE(Completed(r));
+  const Json& s = r.summary;
+  EXPECT_EQ(s["motions"].get<int>(), 0) << s.dump(1);
+  const Json& cp = s["camera_pose"];
+  EXPECT_GE(cp["bad_estimates"].get<int>(), 2) << cp.dump();
+  EXPECT_GT(cp["displacement_median_mm"].get<double>(), 12.0) << cp.dump();
+  EXPECT_LT(cp["displacement_median_mm"].get<double>(), 18.0) << cp.dump();
+  ASSERT_TRUE(cp.contains("last_reason")) << cp.dump();
+  EXPECT_THAT(cp["last_reason"].get<std::string>(), HasSubstr("camera moved since calibration"));
+}
+
 TEST(ClosedLoopTest, HandInTheBoreEntryZoneStopsTheTable) {
   TempDir dir;
   const LoopRun r = Gpos("--source 'sim:bore_reach?seed=3' --limit 240", dir.str());
