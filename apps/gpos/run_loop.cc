@@ -644,9 +644,15 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
         {frame.id, frame.timestamp, faulty ? faulty->last_depth_capture() : std::nullopt, now, io::FrameFingerprint(frame)}));
     const bool camera_healthy = verdict.healthy;
     camera_why = verdict.reason;
-    // A new spell when the camera turns unhealthy or the kind of fault changes (the first word of
-    // the reason: "starting", "stale", "frozen", "rate", ...), not on every changing number.
-    auto kind_of = [](const std::string& r) { return r.substr(0, r.find_first_of(" :")); };
+    // A new spell when the camera turns unhealthy or the kind of fault changes ("starting",
+    // "stale", "frozen", "rate", ...), not on every changing number.
+    // The words before the first ':', '(', ';' or number: "stale", "depth scale", "camera position
+    // not yet verified", "camera moved since calibration".
+    auto kind_of = [](const std::string& r) {
+      std::string k = r.substr(0, r.find_first_of(":(;0123456789"));
+      while (!k.empty() && k.back() == ' ') k.pop_back();
+      return k;
+    };
     if (!camera_healthy && (last_camera_reason.empty() || kind_of(verdict.reason) != kind_of(last_camera_reason))) {
       camera_events.push_back(Json{{"t_s", now.seconds()}, {"frame", frame.id}, {"reason", verdict.reason}});
       if (audit) audit->Append("camera", now, Json{{"healthy", false}, {"reason", verdict.reason}}).IgnoreError();

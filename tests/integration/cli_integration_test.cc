@@ -200,11 +200,22 @@ TEST(CliTest, CalibrateAndCheck) {
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("check passed"));
   EXPECT_THAT(r.out, HasSubstr("depth scale against the room: 1.00"));
+  // The board-free estimate of the camera's pose against the room (room_pose.h) agrees.
+  auto moved_mm = [](const std::string& out) {
+    const size_t at = out.find("camera pose against the room: moved ");
+    double mm = -1;
+    if (at != std::string::npos) std::sscanf(out.c_str() + at, "camera pose against the room: moved %lf", &mm);
+    return mm;
+  };
+  EXPECT_GE(moved_mm(r.out), 0.0) << r.out;
+  EXPECT_LT(moved_mm(r.out), 1.0) << r.out;
   r = Gpos("simulate calibration --seed 1 --tables=-600:-300 --camera-shift-mm 3,0,0 --out " + dir.str() + "/moved");
   ASSERT_EQ(r.code, 0) << r.out;
   r = Gpos("calibrate --check --calib " + calib + " --views " + dir.str() + "/moved");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_THAT(r.out, HasSubstr("calibration check FAILED"));
+  EXPECT_GT(moved_mm(r.out), 2.0) << r.out;  // the 3 mm shift
+  EXPECT_LT(moved_mm(r.out), 4.0) << r.out;
   (*j)["residual_mm"] = 0.001;  // an edit without a new checksum
   gpos::Status w = gpos::WriteJsonFile(calib, *j);
   ASSERT_TRUE(w.ok());
