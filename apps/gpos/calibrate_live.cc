@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "apps/gpos/motion_link.h"
+#include "gpos/core/parse.h"
 #include "gpos/core/time.h"
 #include "gpos/io/frame_source.h"
 #include "gpos/io/recording.h"
@@ -58,13 +59,9 @@ StatusOr<sim::PanelViewsOptions> ParseTwinSource(const std::string& spec) {
       if (v.empty() || *end != 0 || v[0] == '-') return InvalidArgumentError("--source '" + spec + "': seed '" + v + "' is not a whole number >= 0");
       o.seed = s;
     } else if (k == "camera_shift_mm") {
-      std::stringstream vs(v);
-      double x = 0, y = 0, z = 0;
-      char c1 = 0, c2 = 0, extra = 0;
-      if (!(vs >> x >> c1 >> y >> c2 >> z) || c1 != ',' || c2 != ',' || (vs >> extra) || !std::isfinite(x) ||
-          !std::isfinite(y) || !std::isfinite(z))
-        return InvalidArgumentError("--source '" + spec + "': camera_shift_mm '" + v + "' is not X,Y,Z (mm)");
-      o.camera_motion.translation() = Vec3d(x, y, z) * 1e-3;
+      const auto t = ParseFiniteTriple(v);
+      if (!t) return InvalidArgumentError("--source '" + spec + "': camera_shift_mm '" + v + "' is not X,Y,Z (mm)");
+      o.camera_motion.translation() = Vec3d((*t)[0], (*t)[1], (*t)[2]) * 1e-3;
     } else if (k == "resolution") {
       GPOS_ASSIGN_OR_RETURN(auto wh, sim::ParseResolution(v));
       o.width_px = wh.first;

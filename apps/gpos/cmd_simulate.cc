@@ -12,6 +12,7 @@
 #include "apps/gpos/commands.h"
 #include "apps/gpos/run_loop.h"
 #include "gpos/calib/charuco_calibration.h"
+#include "gpos/core/parse.h"
 #include "gpos/core/progress.h"
 #include "gpos/io/recording.h"
 #include "gpos/sim/calibration_views.h"
@@ -228,12 +229,9 @@ void AddSimulateCommand(CLI::App& app) {
       }
       o.camera_motion = Isometry3d::Identity();
       if (!shift.empty()) {
-        std::stringstream ss(shift);
-        double x = 0, y = 0, z = 0;
-        char c1 = 0, c2 = 0, extra = 0;
-        if (!(ss >> x >> c1 >> y >> c2 >> z) || c1 != ',' || c2 != ',' || (ss >> extra))
-          return Fail(InvalidArgumentError("--camera-shift-mm: '" + shift + "' is not X,Y,Z (mm)"));
-        o.camera_motion.translation() = Vec3d(x, y, z) * 1e-3;
+        const auto t = ParseFiniteTriple(shift);
+        if (!t) return Fail(InvalidArgumentError("--camera-shift-mm: '" + shift + "' is not X,Y,Z (mm)"));
+        o.camera_motion.translation() = Vec3d((*t)[0], (*t)[1], (*t)[2]) * 1e-3;
       }
       auto panel = BoardPanel(board, texels_per_mm, print_blur_mm);
       if (!panel.ok()) return Fail(panel.status());

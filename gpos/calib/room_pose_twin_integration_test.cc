@@ -55,5 +55,17 @@ TEST(RoomPoseTwinTest, MonitorPassesAnUnmovedCameraAndFailsAKnockedOne) {
   }
 }
 
+// The twin's knock is refused when malformed (sim_source.h).
+TEST(RoomPoseTwinTest, BadCameraShiftsAreRefused) {
+  for (const char* bad : {"idle?seed=3&camera_shift_mm=3,0", "idle?seed=3&camera_shift_mm=200,0,0",
+                          "idle?seed=3&camera_shift_at=2", "idle?seed=3&camera_shift_mm=1,0,0&camera_shift_at=-1"}) {
+    auto src = sim::SimFrameSource::Open(bad, 1);
+    EXPECT_FALSE(src.ok()) << bad;
+    if (!src.ok()) EXPECT_THAT(src.status().message(), ::testing::HasSubstr("camera_shift")) << bad;
+  }
+  GPOS_ASSERT_OK_AND_ASSIGN(auto ok, sim::SimFrameSource::Open("idle?seed=3&camera_shift_mm=1,0,-2&camera_shift_at=1.5", 1));
+  EXPECT_THAT(ok->description(), ::testing::HasSubstr("camera_shift_mm=1,0,-2&camera_shift_at=1.5"));
+}
+
 }  // namespace
 }  // namespace gpos::calib

@@ -27,4 +27,13 @@ std::optional<double> ParseSeconds(const std::string& s) {
   return ParseFiniteNumber(s);
 }
 
+std::optional<std::array<double, 3>> ParseFiniteTriple(const std::string& s) {
+  const size_t a = s.find(','), b = a == std::string::npos ? a : s.find(',', a + 1);
+  if (a == std::string::npos || b == std::string::npos || s.find(',', b + 1) != std::string::npos) return std::nullopt;
+  const auto x = ParseFiniteNumber(s.substr(0, a)), y = ParseFiniteNumber(s.substr(a + 1, b - a - 1)),
+             z = ParseFiniteNumber(s.substr(b + 1));
+  if (!x || !y || !z) return std::nullopt;
+  return std::array<double, 3>{*x, *y, *z};
+}
+
 }  // namespace gpos

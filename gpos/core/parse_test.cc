@@ -22,5 +22,15 @@ TEST(ParseTest, SecondsTakeNoUnitSOrMs) {
     EXPECT_FALSE(ParseSeconds(bad).has_value()) << bad;
 }
 
+TEST(ParseTest, FiniteTripleIsThreeNumbersAndTwoCommas) {
+  const auto t = ParseFiniteTriple("3,0,-1.5");
+  ASSERT_TRUE(t.has_value());
+  EXPECT_EQ((*t)[0], 3.0);
+  EXPECT_EQ((*t)[1], 0.0);
+  EXPECT_EQ((*t)[2], -1.5);
+  for (const char* bad : {"", "3,0", "3,0,0,1", "3, 0, 0", "3,x,0", ",,", "3,0,inf", "3,,0"})
+    EXPECT_FALSE(ParseFiniteTriple(bad).has_value()) << bad;
+}
+
 }  // namespace
 }  // namespace gpos

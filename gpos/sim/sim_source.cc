@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <cmath>
 #include <cstdlib>
-#include <sstream>
 
+#include "gpos/core/parse.h"
 #include "gpos/sim/rng.h"
 #include "gpos/sim/twin.h"
 
@@ -30,14 +30,11 @@ StatusOr<std::unique_ptr<SimFrameSource>> SimFrameSource::Open(const std::string
   std::string shift_text;
   if (auto it = q.options.find("camera_shift_mm"); it != q.options.end()) {
     shift_text = it->second;
-    double x = 0, y = 0, z = 0;
-    char c1 = 0, c2 = 0, extra = 0;
-    std::istringstream is(shift_text);
-    if (!(is >> x >> c1 >> y >> c2 >> z) || c1 != ',' || c2 != ',' || (is >> extra) || !std::isfinite(x) ||
-        !std::isfinite(y) || !std::isfinite(z) || std::fabs(x) > 100 || std::fabs(y) > 100 || std::fabs(z) > 100)
+    const auto t = ParseFiniteTriple(shift_text);
+    if (!t || std::fabs((*t)[0]) > 100 || std::fabs((*t)[1]) > 100 || std::fabs((*t)[2]) > 100)
       return InvalidArgumentError("sim:" + rest + ": camera_shift_mm must be X,Y,Z in mm (each within 100), got '" +
                                   shift_text + "'");
-    so.camera_motion.translation() = Vec3d(x, y, z) * 1e-3;
+    so.camera_motion.translation() = Vec3d((*t)[0], (*t)[1], (*t)[2]) * 1e-3;
   }
   GPOS_ASSIGN_OR_RETURN(so.camera_motion_at_s, q.Number("camera_shift_at", 0.0));
   if (so.camera_motion_at_s < 0) return InvalidArgumentError("sim:" + rest + ": camera_shift_at must be >= 0 s");
