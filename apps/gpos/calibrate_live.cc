@@ -112,6 +112,9 @@ Status LiveViewsOptions::Validate() const {
                                 "--source sim:calibration[?seed=S], or a real table (modbus://HOST:PORT)");
   if (!(settle_s >= 0 && settle_s <= 10)) return InvalidArgumentError("calibrate: --settle-s must be in [0, 10] s");
   if (installer.empty()) return InvalidArgumentError("calibrate: --installer must name who moves the table");
+  if (auto_tables && !tables.empty()) return InvalidArgumentError("calibrate: --tables is either auto or a list, not both");
+  if (auto_tables && (auto_positions < 2 || auto_positions > 20))
+    return InvalidArgumentError("calibrate: --tables auto needs 2..20 positions");
   if (audit_path.empty()) return InvalidArgumentError("calibrate: no audit log path");
   if (views_dir.empty()) return InvalidArgumentError("calibrate --table: --views DIR (where the views are written) is required");
   for (const TableState& t : tables)
@@ -229,6 +232,22 @@ StatusOr<LiveViewsResult> CaptureLiveViews(const LiveViewsOptions& o) {
 
   std::vector<std::optional<TableState>> plan;
   for (const TableState& t : o.tables) plan.push_back(t);
+  if (o.auto_tables) {
+    const control::TableLimits& l = gate.last_status()->limits;
+    const double m = 25.0;
+    if (!(l.longitudinal_max_mm - l.longitudinal_min_mm > 2 * m) || !(l.height_max_mm - l.height_min_mm > 2 * m))
+      return FailedPreconditionError("calibrate --tables auto: the table reports no usable travel (" +
+                                     gate.last_status()->ToString() + ")");
+    const int n = o.auto_positions;
+    for (int i = 0; i < n; ++i) {
+      const double p = l.longitudinal_min_mm + m + (l.longitudinal_max_mm - l.longitudinal_min_mm - 2 * m) * i / (n - 1);
+      const double lo = l.height_min_mm + m, hi = l.height_max_mm - m;
+      plan.push_back(TableState{std::round(p), i % 2 ? hi : lo});
+      plan.push_back(TableState{std::round(p), i % 2 ? lo : hi});
+    }
+    std::cout << "tables auto: " << plan.size() << " states over the reported travel [" << l.longitudinal_min_mm << ", "
+              << l.longitudinal_max_mm << "] x [" << l.height_min_mm << ", " << l.height_max_mm << "] mm\n";
+  }
   if (plan.empty()) plan.push_back(std::nullopt);  // one view where the table is
   const int n = static_cast<int>(plan.size());
   for (int i = 0; i < n; ++i) {

@@ -50,6 +50,11 @@ struct LiveViewsOptions {
   std::string source;         // a frame source, or the twin's "sim:calibration?seed=S..."
   std::string mac_key;        // the table's command MAC key (empty: the development key)
   std::vector<TableState> tables;  // where to take the views; empty: one view where the table is
+  // Instead of `tables`: a grid over the travel the table reports (auto_positions positions x 2
+  // heights, 25 mm inside every limit, in a serpentine order); views that do not show the board are
+  // skipped by the solve (`--tables auto`).
+  bool auto_tables = false;
+  int auto_positions = 4;
   double settle_s = 0.5;      // standstill this long before a frame is taken
   std::string installer = "installer";  // who asked for the moves (the audit log, the gate)
   std::string audit_path;     // the audit log (appended)

@@ -214,13 +214,16 @@ Status RunLive(CalibrateArgs a) {
   if (!a.key_file.empty()) {
     GPOS_ASSIGN_OR_RETURN(o.mac_key, ReadKeyFile(a.key_file));
   }
-  if (!a.tables.empty()) {
+  if (a.tables == "auto") {
+    if (a.check) return InvalidArgumentError("calibrate --check --table: --tables auto is for calibrating (one view checks)");
+    o.auto_tables = true;
+  } else if (!a.tables.empty()) {
     GPOS_ASSIGN_OR_RETURN(o.tables, ParseTableStates(a.tables, "--tables"));
   }
-  if (!a.check && o.tables.empty())
+  if (!a.check && o.tables.empty() && !o.auto_tables)
     return InvalidArgumentError("calibrate --table: --tables POSITION:HEIGHT,... (mm) is required: the table states "
                                 "where the camera sees the whole board (at least --min-views of them)");
-  if (!a.check && static_cast<int>(o.tables.size()) < a.solve.min_views)
+  if (!a.check && !o.auto_tables && static_cast<int>(o.tables.size()) < a.solve.min_views)
     return InvalidArgumentError("calibrate --table: --tables gives " + std::to_string(o.tables.size()) +
                                 " table states, fewer than --min-views " + std::to_string(a.solve.min_views));
   if (a.check && o.tables.size() > 1)
@@ -285,7 +288,8 @@ void AddCalibrateCommand(CLI::App& app) {
                   "--table: the camera (a frame source, see gpos run --help), or the twin's board: "
                   "sim:calibration[?seed=S][&camera_shift_mm=X,Y,Z][&resolution=WxH]");
   cmd->add_option("--tables", a.tables,
-                  "--table: where to take the views, POSITION:HEIGHT mm, comma separated (-450:-325,-1000:-600,...); "
+                  "--table: where to take the views, POSITION:HEIGHT mm, comma separated (-450:-325,-1000:-600,...), "
+                  "or auto (8 states over the travel the table reports; views without the board are skipped); "
                   "--check: at most one (default: where the table is)");
   cmd->add_option("--settle-s", a.settle_s, "--table: standstill before each view, s")->capture_default_str();
   cmd->add_option("--installer", a.installer, "--table: who moves the table (audit log, gate)")->capture_default_str();
@@ -304,6 +308,7 @@ void AddCalibrateCommand(CLI::App& app) {
       "From a live table (the table moves to each --tables state; the views get the states it reports):\n"
       "  gpos calibrate --table sim --source \"sim:calibration?seed=1\" --views runs/calib_live --out runs/calib.json \\\n"
       "      --tables=-450:-325,-975:-575,-975:-125,-150:-500,-150:-175,-975:-450\n"
+      "  gpos calibrate --table sim --source \"sim:calibration?seed=1\" --tables auto --views runs/calib_auto --out runs/calib.json\n"
       "  gpos calibrate --check --calib runs/calib.json --table sim --views runs/calib_live_check \\\n"
       "      --source \"sim:calibration?seed=1&camera_shift_mm=3,0,0\" --tables=-600:-300          # fails: moved 3 mm\n"
       "  gpos calibrate --table modbus://10.0.0.5:502 --key-file table.key --source openni2: --views DIR --out calib.json \\\n"

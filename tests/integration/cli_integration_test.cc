@@ -277,6 +277,21 @@ TEST(CliTest, CalibrateFromALiveTable) {
            " --tables=-600:-300 --views " + dir.str() + "/moved");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_THAT(r.out, HasSubstr("calibration check FAILED"));
+  // --tables auto: a grid of 8 states over the travel the table reports; the views that do not show
+  // the board are skipped, the rest still solve to the truth.
+  r = Gpos("calibrate --table sim --source \"sim:calibration?seed=1\" --tables auto --views " + dir.str() + "/auto --out " +
+           dir.str() + "/auto.json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("tables auto: 8 states over the reported travel"));
+  const size_t at2 = r.out.find("against the twin's true camera: ");
+  ASSERT_NE(at2, std::string::npos) << r.out;
+  ASSERT_EQ(std::sscanf(r.out.c_str() + at2, "against the twin's true camera: %lf mm, %lf deg", &mm, &deg), 2);
+  EXPECT_LT(mm, 1.0);
+  EXPECT_LT(deg, 0.1);
+  r = Gpos("calibrate --check --calib " + calib + " --table sim --source sim:calibration --tables auto --views " + dir.str() +
+           "/x");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("--tables auto is for calibrating"));
   // Refusals: out of travel (refused, never clamped: nothing written), bad states, wrong pairings.
   r = Gpos("calibrate --table sim --source sim:calibration --views " + dir.str() + "/far --out " + dir.str() +
            "/far.json --tables=-450:-325,-975:-600,-150:-500");
