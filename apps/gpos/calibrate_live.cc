@@ -24,6 +24,8 @@ namespace {
 constexpr double kTickS = 0.05;            // the gate's tick (>= 20 Hz, SAFETY 2)
 constexpr double kStillMm = 0.1;           // the table must not move more while a frame is taken
 constexpr char kTwinPrefix[] = "sim:calibration";
+// Where the twin's simulated table starts (and the state the twin's room is planned with).
+constexpr TableState kTwinStart{-900.0, -170.0};
 
 std::atomic<bool> g_interrupted{false};
 void OnInterrupt(int) { g_interrupted.store(true); }
@@ -140,7 +142,7 @@ StatusOr<LiveViewsResult> CaptureLiveViews(const LiveViewsOptions& o) {
     GPOS_ASSIGN_OR_RETURN(sim::PanelViewsOptions po, ParseTwinSource(o.source));
     GPOS_ASSIGN_OR_RETURN(sim::TablePanel panel, BoardPanel(o.board));
     // The room's planned first view only fixes the room; the table is the simulated table's.
-    po.tables = {TableState{-900.0, -170.0}};
+    po.tables = {kTwinStart};
     GPOS_ASSIGN_OR_RETURN(auto p, sim::PanelFrameSource::Create(panel, po, clock));
     twin = p.get();
     src = std::move(p);
@@ -156,7 +158,7 @@ StatusOr<LiveViewsResult> CaptureLiveViews(const LiveViewsOptions& o) {
   if (!o.mac_key.empty()) lo.mac_key = o.mac_key;
   if (twin && o.table == "sim") {
     const sim::RoomSpec& room = twin->plan().spec.room;
-    lo.sim_initial = TableState{-900.0, -170.0};
+    lo.sim_initial = kTwinStart;
     lo.sim_model.bore_face_mm = room.gantry_face_z_m * 1e3;
     lo.sim_model.longitudinal_min_mm = std::min(lo.sim_model.longitudinal_min_mm, -1500.0);
   }

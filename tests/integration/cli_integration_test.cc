@@ -243,12 +243,16 @@ TEST(CliTest, CalibrateFromALiveTable) {
   EXPECT_THAT(r.out, HasSubstr("4 calibration moves"));
   EXPECT_THAT(r.out, HasSubstr("as a calibration move requested by installer (waived: calibration, models, camera)"));
   EXPECT_THAT(r.out, HasSubstr("view 4 taken: the table reports -975.0 / -125.0 mm"));
-  const size_t at = r.out.find("against the twin's true camera: ");
-  ASSERT_NE(at, std::string::npos) << r.out;
-  double mm = 99, deg = 99;
-  ASSERT_EQ(std::sscanf(r.out.c_str() + at, "against the twin's true camera: %lf mm, %lf deg", &mm, &deg), 2);
-  EXPECT_LT(mm, 1.0);
-  EXPECT_LT(deg, 0.1);
+  // "against the twin's true camera: 0.101 mm, 0.0025 deg" -> {mm, deg}; {99, 99} when missing.
+  auto twin_error = [](const std::string& out) {
+    std::pair<double, double> e{99, 99};
+    const size_t at = out.find("against the twin's true camera: ");
+    if (at != std::string::npos)
+      std::sscanf(out.c_str() + at, "against the twin's true camera: %lf mm, %lf deg", &e.first, &e.second);
+    return e;
+  };
+  EXPECT_LT(twin_error(r.out).first, 1.0) << r.out;
+  EXPECT_LT(twin_error(r.out).second, 0.1) << r.out;
   // The audit log: the header, every gate event, one record per view with the reported state.
   std::ifstream audit(views + ".audit.jsonl");
   int commands = 0, arrivals = 0, view_records = 0;
@@ -283,11 +287,8 @@ TEST(CliTest, CalibrateFromALiveTable) {
            dir.str() + "/auto.json");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("tables auto: 8 states over the reported travel"));
-  const size_t at2 = r.out.find("against the twin's true camera: ");
-  ASSERT_NE(at2, std::string::npos) << r.out;
-  ASSERT_EQ(std::sscanf(r.out.c_str() + at2, "against the twin's true camera: %lf mm, %lf deg", &mm, &deg), 2);
-  EXPECT_LT(mm, 1.0);
-  EXPECT_LT(deg, 0.1);
+  EXPECT_LT(twin_error(r.out).first, 1.0) << r.out;
+  EXPECT_LT(twin_error(r.out).second, 0.1) << r.out;
   r = Gpos("calibrate --check --calib " + calib + " --table sim --source sim:calibration --tables auto --views " + dir.str() +
            "/x");
   EXPECT_EQ(r.code, 2) << r.out;
