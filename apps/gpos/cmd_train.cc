@@ -116,6 +116,8 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--width", o.net_width, "network width (channels at the output stride)")->capture_default_str();
   cmd->add_option("--giou-weight", o.giou_weight, "weight of the (1 - GIoU) box loss beside L1 (0: off)")
       ->capture_default_str();
+  cmd->add_option("--assoc-weight", o.assoc_weight, "weight of the association-vector loss (the other terms weigh 1)")
+      ->capture_default_str();
   cmd->add_option("--stride", o.net_stride, "output stride: 4, or 8 (a stride-2 stem takes full-resolution input)")
       ->capture_default_str();
   cmd->add_option("--val-every", o.val_every_epochs, "validate every N epochs")->capture_default_str();

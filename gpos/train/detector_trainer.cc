@@ -55,7 +55,7 @@ torch::Tensor GiouLossSum(const torch::Tensor& pred, const torch::Tensor& tgt, c
 
 LossParts DetectorLoss(const torch::Tensor& out, const torch::Tensor& heat_t, const torch::Tensor& reg_t,
                        const torch::Tensor& box_m, const torch::Tensor& angle_m, const torch::Tensor& assoc_m,
-                       double giou_weight) {
+                       double giou_weight, double assoc_weight) {
   LossParts l;
   const torch::Tensor p = torch::sigmoid(out.narrow(1, 0, detector::kNumDetectorClasses)).clamp(1e-4, 1 - 1e-4);
   const torch::Tensor pos = heat_t.eq(1.0f).to(torch::kFloat);
@@ -84,7 +84,7 @@ LossParts DetectorLoss(const torch::Tensor& out, const torch::Tensor& heat_t, co
   l.giou = giou_sum / (box_m.sum() + 1e-4);
   l.angle = masked_l1(detector::kRegAngle, angle_m);
   l.assoc = masked_l1(detector::kRegAssoc, assoc_m);
-  l.total = l.heat + l.off + l.size + l.angle + l.assoc + giou_weight * l.giou;
+  l.total = l.heat + l.off + l.size + l.angle + assoc_weight * l.assoc + giou_weight * l.giou;
   return l;
 }
 
@@ -205,6 +205,7 @@ Status TrainDetectorOptions::Validate() const {
   if (!init.empty() && !resume.empty())
     return InvalidArgumentError("train detector: --init and --resume exclude each other");
   if (!(giou_weight >= 0)) return InvalidArgumentError("train detector: --giou-weight must be >= 0");
+  if (!(assoc_weight > 0)) return InvalidArgumentError("train detector: --assoc-weight must be > 0");
   if (epochs <= 0) return InvalidArgumentError("train detector: --epochs must be > 0, got " + std::to_string(epochs));
   if (batch <= 0) return InvalidArgumentError("train detector: --batch must be > 0, got " + std::to_string(batch));
   if (!(lr > 0) || lr > 1) return InvalidArgumentError("train detector: --lr must be in (0, 1]");
@@ -302,7 +303,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
                       {"train_images", n},
                       {"val_data", o.val_dir},
                       {"hyper", {{"epochs", o.epochs}, {"batch", o.batch}, {"lr", o.lr},
-                                 {"weight_decay", o.weight_decay}, {"augment", o.augment}, {"width", o.net_width}, {"stride", o.net_stride}, {"giou_weight", o.giou_weight},
+                                 {"weight_decay", o.weight_decay}, {"augment", o.augment}, {"width", o.net_width}, {"stride", o.net_stride}, {"giou_weight", o.giou_weight}, {"assoc_weight", o.assoc_weight},
                                  {"threads", o.threads}}},
                       {"preprocess", {{"color", "BGR"}, {"range", "0..255, normalised inside the net"},
                                       {"resize", "INTER_AREA to the input size"}}}};
@@ -349,7 +350,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
         for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
         opt.zero_grad();
         torch::Tensor out = net->forward(b.images);
-        LossParts l = DetectorLoss(out, b.heat, b.reg, b.box_m, b.angle_m, b.assoc_m, o.giou_weight);
+        LossParts l = DetectorLoss(out, b.heat, b.reg, b.box_m, b.angle_m, b.assoc_m, o.giou_weight, o.assoc_weight);
         l.total.backward();
         torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
         opt.step();

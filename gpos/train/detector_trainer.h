@@ -48,6 +48,7 @@ struct TrainDetectorOptions {
   int input_width_px = 640, input_height_px = 480;  // defaults: the shipped recipe (models/detector.md)
   int net_width = 24;
   double giou_weight = 0;      // weight of a (1 - GIoU) box term beside the L1 terms (TTFNet-style), 0 = off
+  double assoc_weight = 1;     // weight of the association-vector L1 term (the others weigh 1)
   int net_stride = 8;          // 4, or 8 (full-resolution input through a stride-2 stem)
   int val_every_epochs = 1;
   int max_val_images = 300;

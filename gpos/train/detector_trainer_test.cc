@@ -124,6 +124,9 @@ TEST(DetectorTrainerTest, GiouBoxLossTrainsAndIsLogged) {
   EXPECT_LT(last_giou, first_giou);
   o.giou_weight = -1;
   EXPECT_THAT(TrainDetector(o).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--giou-weight")));
+  o.giou_weight = 0;
+  o.assoc_weight = 0;
+  EXPECT_THAT(TrainDetector(o).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--assoc-weight")));
 }
 
 TEST(DetectorTrainerTest, SameSeedSameWeightsAndResumeContinuesExactly) {
