@@ -272,25 +272,18 @@ StatusOr<DepthScaleMonitor> DepthScaleMonitor::Create(DepthReference ref, const 
 DepthScaleVerdict DepthScaleMonitor::OnFrame(const cv::Mat& depth_mm) {
   DepthScaleVerdict v;
   v.estimate = EstimateDepthScale(depth_mm, ref_, o_);
-  if (v.estimate.ok) {
-    ++good_run_;
-    bad_run_ = 0;
-    if (good_run_ >= o_.verify_frames) healthy_ = verified_once_ = true;
-  } else {
-    ++bad_run_;
-    good_run_ = 0;
-    last_bad_reason_ = v.estimate.reason;
-    if (bad_run_ >= o_.fault_frames) healthy_ = false;
-  }
-  v.healthy = healthy_;
-  if (!healthy_) {
+  if (v.estimate.ok)
+    check_.Good();
+  else
+    check_.Bad(v.estimate.reason);
+  v.healthy = check_.healthy();
+  if (!v.healthy) {
     if (!v.estimate.ok) v.reason = v.estimate.reason;
-    else if (!verified_once_)
-      v.reason = "depth scale not yet verified (" + std::to_string(good_run_) + " of " + std::to_string(o_.verify_frames) +
-                 " checks)";
+    else if (!check_.verified_once())
+      v.reason = "depth scale not yet verified (" + std::to_string(check_.good_run()) + " of " +
+                 std::to_string(o_.verify_frames) + " checks)";
     else
-      v.reason = last_bad_reason_ + " (recovering: " + std::to_string(good_run_) + " of " +
-                 std::to_string(o_.verify_frames) + " good checks)";
+      v.reason = check_.Recovering("good checks");
   }
   last_ = v;
   return v;

@@ -44,6 +44,7 @@
 #include <string>
 #include <vector>
 
+#include "gpos/calib/check_hysteresis.h"
 #include "gpos/core/json.h"
 #include "gpos/core/status.h"
 
@@ -127,12 +128,11 @@ class DepthScaleMonitor {
   const DepthReference& reference() const { return ref_; }
 
  private:
-  DepthScaleMonitor(DepthReference ref, const DepthScaleOptions& o) : ref_(std::move(ref)), o_(o) {}
+  DepthScaleMonitor(DepthReference ref, const DepthScaleOptions& o)
+      : ref_(std::move(ref)), o_(o), check_(o.verify_frames, o.fault_frames) {}
   DepthReference ref_;
   DepthScaleOptions o_;
-  int good_run_ = 0, bad_run_ = 0;
-  bool healthy_ = false, verified_once_ = false;
-  std::string last_bad_reason_;
+  CheckHysteresis check_;
   DepthScaleVerdict last_;
 };
 

@@ -266,34 +266,29 @@ CameraMotionVerdict CameraMotionMonitor::OnFrame(const cv::Mat& depth_mm) {
   if (fresh) {
     v.estimate = *fresh;
     ++estimates_;
-    if (!fresh->valid && !fresh->mismatch && verified_once_ && healthy_ && bad.empty()) {
+    if (!fresh->valid && !fresh->mismatch && check_.verified_once() && check_.healthy() && bad.empty()) {
       // Too little room in view now (the table moved in front of it, people): the last verdict
       // holds; only a valid estimate over the limit is a fault.
       ++unverified_;
     } else if (fresh->ok) {
-      ++good_run_;
-      bad_run_ = 0;
-      if (good_run_ >= o_.verify_estimates) healthy_ = verified_once_ = true;
+      check_.Good();
     } else {
-      ++bad_run_;
-      good_run_ = 0;
-      last_bad_reason_ = fresh->reason;
-      if (bad_run_ >= o_.fault_estimates) healthy_ = false;
+      check_.Bad(fresh->reason);
     }
   }
-  v.healthy = healthy_;
+  v.healthy = check_.healthy();
   v.reason.clear();
-  if (!healthy_) {
-    if (bad_run_ > 0) v.reason = last_bad_reason_;
-    else if (!verified_once_)
+  if (!v.healthy) {
+    if (check_.bad_run() > 0) v.reason = check_.last_bad_reason();
+    else if (!check_.verified_once())
       v.reason = "camera position not yet verified (" +
                  (window_.size() < static_cast<size_t>(o_.window_frames)
                       ? std::to_string(window_.size()) + " of " + std::to_string(o_.window_frames) + " frames"
-                      : std::to_string(good_run_) + " of " + std::to_string(o_.verify_estimates) + " estimates") +
+                      : std::to_string(check_.good_run()) + " of " + std::to_string(o_.verify_estimates) +
+                            " estimates") +
                  ")";
     else
-      v.reason = last_bad_reason_ + " (recovering: " + std::to_string(good_run_) + " of " +
-                 std::to_string(o_.verify_estimates) + " good estimates)";
+      v.reason = check_.Recovering("good estimates");
   }
   last_ = v;
   return v;

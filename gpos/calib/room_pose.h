@@ -43,6 +43,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "gpos/calib/check_hysteresis.h"
 #include "gpos/calib/depth_reference.h"
 #include "gpos/core/geometry.h"
 #include "gpos/core/json.h"
@@ -136,7 +137,11 @@ class CameraMotionMonitor {
 
  private:
   CameraMotionMonitor(DepthReference ref, PinholeCamera camera, std::vector<Vec3d> pts, const CameraMotionOptions& o)
-      : ref_(std::move(ref)), camera_(std::move(camera)), pts_(std::move(pts)), o_(o) {}
+      : ref_(std::move(ref)),
+        camera_(std::move(camera)),
+        pts_(std::move(pts)),
+        o_(o),
+        check_(o.verify_estimates, o.fault_estimates) {}
   DepthReference ref_;
   PinholeCamera camera_;
   std::vector<Vec3d> pts_;
@@ -145,9 +150,7 @@ class CameraMotionMonitor {
   std::vector<std::vector<uint16_t>> window_;
   size_t next_slot_ = 0;
   int frames_since_estimate_ = 0, estimates_ = 0, unverified_ = 0;
-  int good_run_ = 0, bad_run_ = 0;
-  bool healthy_ = false, verified_once_ = false;
-  std::string last_bad_reason_;
+  CheckHysteresis check_;
   CameraMotionVerdict last_;
 };
 
