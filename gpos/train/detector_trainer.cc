@@ -18,6 +18,7 @@
 #include "gpos/core/progress.h"
 #include "gpos/data/coco_wholebody.h"
 #include "gpos/data/twin.h"
+#include "gpos/nn/caching_allocator.h"
 #include "gpos/nn/detector_net.h"
 #include "gpos/stages/detector/hand_detector.h"
 #include "gpos/train/detector_augment.h"
@@ -233,6 +234,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
   try {
     torch::set_num_threads(o.threads);
     torch::manual_seed(o.seed);
+    nn::InstallCachingCpuAllocator(kTrainingCpuCacheBytes);
     detector::DetectorCodecOptions copt;
     copt.input_width_px = o.input_width_px;
     copt.input_height_px = o.input_height_px;

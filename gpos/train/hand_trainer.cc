@@ -19,6 +19,7 @@
 #include "gpos/eval/keypoints2d.h"
 #include "gpos/eval/keypoints3d.h"
 #include "gpos/eval/roc.h"
+#include "gpos/nn/caching_allocator.h"
 #include "gpos/nn/checkpoint.h"
 #include "gpos/nn/detector_net.h"
 #include "gpos/nn/landmark_net.h"
@@ -170,6 +171,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
   try {
     torch::set_num_threads(o.threads);
     torch::manual_seed(o.seed);
+    nn::InstallCachingCpuAllocator(kTrainingCpuCacheBytes);
     const int S = o.input_size;
     hands::HeatmapCodecOptions copt;
     copt.input_size_px = S;

@@ -5,6 +5,7 @@
 
 #include <torch/torch.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <fstream>
 #include <string>
@@ -12,6 +13,10 @@
 #include "gpos/core/json.h"
 
 namespace gpos::train {
+
+// The most freed tensor memory a trainer keeps for reuse (nn::InstallCachingCpuAllocator): above
+// one training step's working set at the shipped recipes' batch sizes.
+inline constexpr size_t kTrainingCpuCacheBytes = size_t{4} << 30;
 
 // A 64-bit mix of two values (splitmix-style): per-(seed, epoch, index) RNG seeds.
 uint64_t MixSeed(uint64_t a, uint64_t b);
