@@ -12,7 +12,7 @@ std::pair<torch::Tensor, torch::Tensor> ConvStep() {
   torch::manual_seed(7);
   torch::nn::Sequential net(torch::nn::Conv2d(torch::nn::Conv2dOptions(3, 16, 3).padding(1)), torch::nn::ReLU(),
                             torch::nn::Conv2d(torch::nn::Conv2dOptions(16, 8, 3).stride(2).padding(1)));
-  torch::Tensor x = torch::randn({4, 3, 128, 160});  // 1 MiB and more: the cached sizes
+  torch::Tensor x = torch::randn({4, 3, 128, 160});  // its activations (5 MiB) are cached sizes
   torch::Tensor loss = net->forward(x).pow(2).mean();
   loss.backward();
   return {loss.detach().clone(), net->parameters()[0].grad().clone()};
