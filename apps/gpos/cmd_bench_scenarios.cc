@@ -10,6 +10,9 @@
 // withdrawn mid-motion in hold mode), seeds S+200000, .... In hold mode every OK hold is
 // lengthened to cover the motion (as the demo does), the probes' holds end mid-motion.
 //
+// A seed whose scene cannot play its scenario is replaced (and listed in "skipped_seeds"); a run
+// that fails is listed in "failed_runs" and the batch goes on; the command fails at the end if any did.
+//
 // Output (--json): {"positive_runs", "positive_moved_once", "error_median_mm", "error_p95_mm",
 // "negative_runs", "negative_motions", "patient_runs", "patient_motions", "stop_latency_p99_ms",
 // "start_latency_p99_ms", "overtravel_max_mm", "per_scenario": {...}, "runs": [...]}. error: the
@@ -32,6 +35,11 @@
 namespace gpos::cli {
 
 namespace {
+
+// Seeds tried per planned run before it is given up, and the step between them (outside the
+// plan's ranges S.., S+100000.., S+200000..).
+constexpr int kSeedTries = 5;
+constexpr uint64_t kRetrySeedStride = 1000000;
 
 struct ScenarioBenchArgs {
   int positive = 4, negative = 6, probes = 2;
@@ -85,7 +93,7 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
 
   std::filesystem::create_directories(a.out);
   ProgressBar bar("scenarios", static_cast<int64_t>(plan.size()), "runs");
-  Json runs = Json::array();
+  Json runs = Json::array(), skipped_seeds = Json::array(), failures = Json::array();
   std::vector<double> errors, stop_latency, start_latency, overtravel;
   int positive_runs = 0, positive_once = 0, negative_runs = 0, negative_motions = 0, patient_runs = 0,
       patient_motions = 0, probe_runs = 0, probe_stopped = 0;
@@ -93,12 +101,26 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   for (size_t i = 0; i < plan.size(); ++i) {
     const Plan& p = plan[i];
-    GPOS_ASSIGN_OR_RETURN(sim::ScenarioPlayer player, sim::ScenarioPlayer::Create(p.scenario, p.seed, sim::DomainOptions{}));
+    // A seed whose scene cannot play the scenario (photo_ok with the OK hand out of view) is
+    // recorded and replaced by the next one in its own range (seed + k * 10^6, outside the plan's).
+    std::vector<sim::SkippedSeed> skipped;
+    StatusOr<sim::ScenarioPlayer> created =
+        sim::CreateFirstPlayable(p.scenario, p.seed, sim::DomainOptions{}, {}, kSeedTries, kRetrySeedStride, &skipped);
+    for (const sim::SkippedSeed& sk : skipped)
+      skipped_seeds.push_back({{"scenario", p.scenario}, {"seed", sk.seed}, {"reason", sk.reason}});
+    if (!created.ok()) {
+      if (created.status().code() != StatusCode::kFailedPrecondition) return created.status();  // a bad name: no run can play
+      failures.push_back({{"kind", p.kind}, {"scenario", p.scenario}, {"seed", p.seed}, {"error", created.status().message()}});
+      bar.Tick();
+      continue;
+    }
+    const sim::ScenarioPlayer& player = *created;
+    const uint64_t seed = player.seed();
     RunArgs ra;
     ra.confirmation.enable = *e;
-    std::string spec = "sim:" + p.scenario + "?seed=" + std::to_string(p.seed);
+    std::string spec = "sim:" + p.scenario + "?seed=" + std::to_string(seed);
     // A random point of the motion for the probes: 20-80 %.
-    const double frac = p.probe.empty() ? 1.0 : 0.2 + 0.6 * ((p.seed * 2654435761u) % 1000) / 1000.0;
+    const double frac = p.probe.empty() ? 1.0 : 0.2 + 0.6 * ((seed * 2654435761u) % 1000) / 1000.0;
     // Only the runs that must move get a longer hold: a negative scenario keeps its own (ok_short's
     // 2 s hold must stay short).
     if (p.kind != "negative" && player.ok_hold_s() && (*e == workflow::EnableMode::kHold || !p.probe.empty())) {
@@ -112,11 +134,20 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
       ra.operator_stop_at_s = start + HoldForMotion(player, ra.sim_model, ra.confirmation, frac);
     }
     ra.source = spec;
-    ForBenchRun(&ra, a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(p.seed), a.models,
+    ForBenchRun(&ra, a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(seed), a.models,
                 a.threads, "gpos bench scenarios");
-    GPOS_ASSIGN_OR_RETURN(Json j, RunPipelineOnSource(ra));
+    StatusOr<Json> ran = RunPipelineOnSource(ra);
+    if (!ran.ok()) {
+      // Kept, and the batch goes on: the runs already done are not lost; the command fails at the end.
+      failures.push_back({{"kind", p.kind}, {"scenario", p.scenario}, {"seed", seed}, {"source", spec},
+                          {"error", ran.status().ToString()}});
+      std::cerr << "bench scenarios: run " << i << " (" << spec << ") failed: " << ran.status().ToString() << "\n";
+      bar.Tick();
+      continue;
+    }
+    Json& j = *ran;
     const int motions = j["motions"].get<int>();
-    Json run = {{"kind", p.kind}, {"scenario", p.scenario}, {"seed", p.seed}, {"source", spec},
+    Json run = {{"kind", p.kind}, {"scenario", p.scenario}, {"seed", seed}, {"source", spec},
                 {"motions", motions}, {"arrivals", j["arrivals"]}, {"stops", j["stops"]},
                 {"refusals", j["refusals"]}, {"frames", j["frames"]}};
     if (j.contains("confirmed_at_s")) run["confirmed_at_s"] = j["confirmed_at_s"];
@@ -192,6 +223,8 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
               {"seed", a.seed},
               {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
               {"per_scenario", per},
+              {"skipped_seeds", skipped_seeds},
+              {"failed_runs", failures},
               {"runs", runs}};
   std::cout << "positive: " << positive_once << "/" << positive_runs << " moved exactly once; error at the isocentre "
             << out["error_mm"].dump() << " mm\n"
@@ -200,9 +233,22 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
             << "stop probes: " << probe_stopped << "/" << probe_runs << " stopped; stop latency " << out["stop_latency_ms"].dump()
             << " ms; overtravel max " << out["overtravel_max_mm"].dump() << " mm\n"
             << "start latency (warning end -> command accepted) " << out["start_latency_ms"].dump() << " ms\n";
+  if (!skipped_seeds.empty()) {
+    std::cout << skipped_seeds.size() << " seed(s) could not play their scenario and were replaced:";
+    for (const Json& k : skipped_seeds) std::cout << " " << k["scenario"].get<std::string>() << "@" << k["seed"].get<uint64_t>();
+    std::cout << "\n";
+  }
   if (!a.json.empty()) {
     GPOS_RETURN_IF_ERROR(WriteJsonFile(a.json, out));
     std::cout << "wrote " << a.json << "\n";
+  }
+  if (!failures.empty()) {
+    std::string which;
+    for (const Json& f : failures)
+      which += (which.empty() ? "" : "; ") + f["scenario"].get<std::string>() + "@" + std::to_string(f["seed"].get<uint64_t>()) +
+               ": " + f["error"].get<std::string>();
+    return InternalError("bench scenarios: " + std::to_string(failures.size()) + " of " + std::to_string(plan.size()) +
+                         " runs failed (the others are in the results" + (a.json.empty() ? "" : ", " + a.json) + "): " + which);
   }
   return OkStatus();
 }

@@ -410,4 +410,21 @@ Json ScenarioPlayer::Describe() const {
   return j;
 }
 
+StatusOr<ScenarioPlayer> CreateFirstPlayable(const std::string& name, uint64_t seed, const DomainOptions& domain,
+                                             const ScenarioOptions& options, int max_tries, uint64_t seed_stride,
+                                             std::vector<SkippedSeed>* skipped) {
+  if (max_tries < 1) return InvalidArgumentError("scenario " + name + ": max_tries must be >= 1");
+  if (seed_stride == 0 && max_tries > 1) return InvalidArgumentError("scenario " + name + ": seed_stride must be > 0");
+  Status last;
+  for (int k = 0; k < max_tries; ++k) {
+    const uint64_t s = seed + static_cast<uint64_t>(k) * seed_stride;
+    StatusOr<ScenarioPlayer> p = ScenarioPlayer::Create(name, s, domain, options);
+    if (p.ok() || p.status().code() != StatusCode::kFailedPrecondition) return p;
+    last = p.status();
+    if (skipped) skipped->push_back({s, last.message()});
+  }
+  return FailedPreconditionError("scenario " + name + ": no playable scene in " + std::to_string(max_tries) +
+                                 " seeds from " + std::to_string(seed) + " (last: " + last.message() + ")");
+}
+
 }  // namespace gpos::sim

@@ -69,6 +69,7 @@ class ScenarioPlayer {
   double duration_s() const { return duration_s_; }
   int frame_count() const { return static_cast<int>(duration_s_ * fps_); }
   Timestamp TimeOf(int frame) const { return Timestamp::FromSeconds(frame / fps_); }
+  uint64_t seed() const { return seed_; }
   const SceneSpec& base_spec() const { return base_; }
   TableState initial_table() const { return base_.room.table; }
   // When the confirming hand's OK hold starts and ends (seconds), if the scenario has one.
@@ -96,5 +97,20 @@ class ScenarioPlayer {
   std::optional<Vec3d> target_mm_;
   ScenarioOptions options_;
 };
+
+// A seed whose scene cannot play the scenario (e.g. photo_ok when the sampled OK hand is out of
+// the camera's view), and why.
+struct SkippedSeed {
+  uint64_t seed = 0;
+  std::string reason;
+};
+
+// ScenarioPlayer::Create, but a seed whose scene cannot play the scenario (Create's
+// FailedPrecondition) is recorded in `skipped` and the next candidate tried: seed + k * seed_stride,
+// k = 1 .. max_tries - 1. Any other error (unknown name, bad option) is returned at once; so is the
+// last FailedPrecondition when every try failed. The player's seed is the one that played.
+StatusOr<ScenarioPlayer> CreateFirstPlayable(const std::string& name, uint64_t seed, const DomainOptions& domain,
+                                             const ScenarioOptions& options, int max_tries, uint64_t seed_stride,
+                                             std::vector<SkippedSeed>* skipped);
 
 }  // namespace gpos::sim

@@ -138,5 +138,33 @@ TEST(TwinDatasetTest, ScenarioRecordingAndLiveSourceAgree) {
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("coil_adjust")));
 }
 
+TEST(TwinDatasetTest, UnplayableSeedIsSkippedForTheNextOne) {
+  // photo_ok seed 100006 samples an OK hand the camera does not see: there is no photo to take.
+  EXPECT_THAT(sim::ScenarioPlayer::Create("photo_ok", 100006, {}).status(),
+              StatusIs(StatusCode::kFailedPrecondition, HasSubstr("not in view")));
+  std::vector<sim::SkippedSeed> skipped;
+  GPOS_ASSERT_OK_AND_ASSIGN(sim::ScenarioPlayer p,
+                            sim::CreateFirstPlayable("photo_ok", 100006, {}, {}, 5, 1000000, &skipped));
+  ASSERT_FALSE(skipped.empty());
+  EXPECT_EQ(skipped[0].seed, 100006u);
+  EXPECT_THAT(skipped[0].reason, HasSubstr("not in view"));
+  EXPECT_EQ(p.seed(), 100006u + skipped.size() * 1000000u);
+  EXPECT_EQ(p.info().name, "photo_ok");
+  // One try only: the scene's reason comes back, naming the scenario and the seed.
+  skipped.clear();
+  EXPECT_THAT(sim::CreateFirstPlayable("photo_ok", 100006, {}, {}, 1, 1000000, &skipped).status(),
+              StatusIs(StatusCode::kFailedPrecondition, AllOf(HasSubstr("photo_ok"), HasSubstr("100006"))));
+  EXPECT_EQ(skipped.size(), 1u);
+  // Other errors are not retried.
+  skipped.clear();
+  EXPECT_THAT(sim::CreateFirstPlayable("no_such_scenario", 1, {}, {}, 5, 1000000, &skipped).status(),
+              StatusIs(StatusCode::kNotFound, HasSubstr("no_such_scenario")));
+  EXPECT_TRUE(skipped.empty());
+  // A playable seed plays at once.
+  GPOS_ASSERT_OK_AND_ASSIGN(sim::ScenarioPlayer q, sim::CreateFirstPlayable("ok_hold", 3, {}, {}, 5, 1000000, &skipped));
+  EXPECT_EQ(q.seed(), 3u);
+  EXPECT_TRUE(skipped.empty());
+}
+
 }  // namespace
 }  // namespace gpos
