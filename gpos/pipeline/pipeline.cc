@@ -29,6 +29,35 @@ double RingRadiusPx(const HandKeypoints2d& kp, const Vec2d& centre) {
   return sum / static_cast<double>(RingLoopKeypoints().size());
 }
 
+// The training crops' box and angle (sim/twin.cc) from estimated keypoints: their bounding box
+// padded by a finger's radius (9 mm at the hand's depth: the median depth reading at the keypoints,
+// else 6 % of the box's side), clipped to the image; the wrist -> middle-MCP angle.
+struct RefinedCrop {
+  Box2d box;
+  double angle_deg = 0;
+};
+RefinedCrop RefinedCropFromKeypoints(const HandKeypoints2d& kp, const Frame& frame,
+                                     const std::optional<PinholeCamera>& camera) {
+  RefinedCrop rc;
+  Box2d b = BoundingBox(std::vector<Vec2d>(kp.begin(), kp.end()));
+  double pad = 0.06 * std::max(b.width(), b.height());
+  if (camera && frame.has_depth()) {
+    std::vector<int> z;
+    for (const Vec2d& p : kp) {
+      const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+      if (x < 0 || y < 0 || x >= frame.depth.cols || y >= frame.depth.rows) continue;
+      if (const uint16_t d = frame.depth.at<uint16_t>(y, x); d > 0) z.push_back(d);
+    }
+    if (z.size() >= 5) {
+      std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+      pad = camera->fx * 9.0 / z[z.size() / 2];
+    }
+  }
+  rc.box = Box2d{b.x0 - pad, b.y0 - pad, b.x1 + pad, b.y1 + pad}.ClippedTo(frame.color.cols, frame.color.rows);
+  rc.angle_deg = HandAngleDeg(kp[kWrist], kp[kMiddleMcp]);
+  return rc;
+}
+
 }  // namespace
 
 Status PipelineOptions::Validate() const {
@@ -45,6 +74,8 @@ Status PipelineOptions::Validate() const {
   if (max_hands < 1)
     return InvalidArgumentError("pipeline: max hands must be >= 1, got " +
                                 std::to_string(max_hands));
+  if (!(refine_min_iou >= 0 && refine_min_iou < 1))
+    return InvalidArgumentError("pipeline: refine min IoU must be in [0, 1), got " + std::to_string(refine_min_iou));
   GPOS_RETURN_IF_ERROR(depth.Validate().WithContext("pipeline: depth reading"));
   GPOS_RETURN_IF_ERROR(tracker.Validate().WithContext("pipeline: tracker"));
   if (fallback_plane_y_mm && !std::isfinite(*fallback_plane_y_mm))
@@ -65,6 +96,11 @@ Json FrameResult::ToJson() const {
            {"technician", h.technician},
            {"estimated", h.estimated}};
     if (h.estimated) {
+      j["crop_refined"] = h.crop_refined;
+      if (h.crop_refined) {
+        j["crop_box"] = BoxToJson(h.crop_box);
+        j["crop_angle_deg"] = h.crop_angle_deg;
+      }
       j["ok_score"] = h.est.ok_prob;
       j["ok"] = h.ok;
       j["hagrid_class"] = h.est.hagrid_class;
@@ -284,14 +320,37 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
   std::vector<hands::HandCropInput> crops;
   crops.reserve(order.size());
   const int S = I.hand_models->input_size();
-  for (int i : order)
-    crops.push_back(hands::CropHand(frame.color, r.hands[i].det.box, r.hands[i].det.angle_deg, S));
+  for (int i : order) {
+    HandResult& h = r.hands[i];
+    h.crop_box = h.det.box;
+    h.crop_angle_deg = h.det.angle_deg;
+    crops.push_back(hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S));
+  }
   const auto t_crop = Clock::now();
   r.stage_ms["crop"] = Ms(t_det, t_crop);
 
   // 4-5. Landmarks, then pose + gesture, all hands in one batch each.
   hands::HandModelsTimings ht;
-  GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, I.hand_models->Run(crops, &ht));
+  std::vector<hands::HandEstimate> est;
+  if (!I.o.refine_crops) {
+    GPOS_ASSIGN_OR_RETURN(est, I.hand_models->Run(crops, &ht));
+  } else {
+    // Landmarks on the detector's crops, then landmarks + pose + gesture on the refined ones.
+    hands::HandModelsTimings t1;
+    GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> first, I.hand_models->RunLandmarks(crops));
+    t1.landmarks_ms = Ms(t_crop, Clock::now());
+    for (size_t n = 0; n < order.size(); ++n) {
+      HandResult& h = r.hands[order[n]];
+      const RefinedCrop rc = RefinedCropFromKeypoints(first[n].keypoints_frame_px, frame, I.camera);
+      if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
+      h.crop_box = rc.box;
+      h.crop_angle_deg = rc.angle_deg;
+      h.crop_refined = true;
+      crops[n] = hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S);
+    }
+    GPOS_ASSIGN_OR_RETURN(est, I.hand_models->Run(crops, &ht));
+    ht.landmarks_ms += t1.landmarks_ms;
+  }
   const auto t_models = Clock::now();
   r.stage_ms["landmarks"] = ht.landmarks_ms;
   r.stage_ms["pose"] = ht.pose_ms;

@@ -57,6 +57,15 @@ struct PipelineOptions {
   // from manifest.json). Pipeline::ok_threshold() gives the one in use.
   double ok_threshold = 0;
   int max_hands = 8;  // technician hands through the hand models per frame, best first
+  // Landmark-refined crops: after the landmarks on the crop from the detector's box, each hand is
+  // cropped again from its own keypoints, the way the training crops were made (the keypoints' box
+  // padded by a finger's radius, the wrist -> middle-MCP angle; sim/twin.cc), and the hand models
+  // run again on that crop. The detector's box is quantised by its stride (8 px at 640x480) and
+  // jumps between frames; the gesture score follows it. Costs one more landmark + pose pass per
+  // hand. A refined crop whose box overlaps the detector's by less than refine_min_iou (the
+  // landmarks went astray) is not used.
+  bool refine_crops = false;
+  double refine_min_iou = 0.3;
   // The depth disc's radius is set per hand from its ring (RingDepthRadiusPx: inside the hole).
   // Readings nearer than the hand's own depth (on its ring keypoints) + hand_margin_mm are the
   // fingers and are left out. When the disc inside the hole has too few readings (structured-light
@@ -95,6 +104,9 @@ struct HandResult {
   std::optional<Vec3d> target_scanner_mm_smoothed;
   std::string target_source = "none";  // "depth" | "plane_fallback" | "none"
   std::string no_target_reason;        // "" when target_source == "depth"
+  bool crop_refined = false;           // the estimate is from the landmark-refined crop
+  Box2d crop_box;                      // the box and angle the estimate's crop was cut from
+  double crop_angle_deg = 0;
 };
 
 struct FrameResult {

@@ -89,6 +89,8 @@ Status ConfirmationOptions::Validate() const {
     os << "hold_s must be in (0, 60], got " << hold_s;
   else if (max_gap_frames < 0 || max_gap_frames > 30)
     os << "max_gap_frames must be in [0, 30], got " << max_gap_frames;
+  else if (!(min_ok_fraction >= 0 && min_ok_fraction <= 1))
+    os << "min_ok_fraction must be in [0, 1], got " << min_ok_fraction;
   else if (!(finite(max_spread_mm) && max_spread_mm > 0))
     os << "max_spread_mm must be finite and > 0, got " << max_spread_mm;
   else if (!(ok_threshold > 0 && ok_threshold <= 1))
@@ -115,6 +117,8 @@ Status ConfirmationOptions::Validate() const {
 Json ConfirmationOptions::ToJson() const {
   return Json{{"hold_s", hold_s},
               {"max_gap_frames", max_gap_frames},
+              {"score_dips_are_gaps", score_dips_are_gaps},
+              {"min_ok_fraction", min_ok_fraction},
               {"max_spread_mm", max_spread_mm},
               {"ok_threshold", ok_threshold},
               {"min_hand_height_mm", min_hand_height_mm},
@@ -134,7 +138,8 @@ Json MotionRequest::ToJson() const {
               {"spread_mm", spread_mm},
               {"confirmed_at_us", confirmed_at.us},
               {"frame", frame},
-              {"samples", samples}};
+              {"samples", samples},
+              {"dwell_frames", dwell_frames}};
 }
 
 StatusOr<ConfirmationMachine> ConfirmationMachine::Create(const ConfirmationOptions& options) {
@@ -276,8 +281,20 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
       break;
     }
   if (mine && !(mine->technician && IsOk(*mine))) {
+    // A frame without the OK from the dwell's track: tolerated like a missed frame when scores
+    // may dip (finite, still a technician), else the dwell ends here.
+    const FrameId without = obs.frame - last_ok_frame_;  // this frame included
+    if (options_.score_dips_are_gaps && mine->technician && std::isfinite(mine->ok_score) &&
+        without <= options_.max_gap_frames) {
+      if (ok_hands.empty()) return;  // tolerated
+      // Another hand shows the OK while this one dips: a change of track, as when it is absent.
+      CancelDwell(d, obs.t, "interrupted",
+                  Merge(frame_ev, Json{{"cause", "track"}, {"new_track", ok_hands[0]->track_id}}));
+      TryStart(d, obs, ok_hands, patient_ok);
+      return;
+    }
     CancelDwell(d, obs.t, "withdrawn",
-                Merge(HandEvidence(*mine, obs.frame), Json{{"cause", "score"}}));
+                Merge(HandEvidence(*mine, obs.frame), Json{{"cause", "score"}, {"frames_without_ok", without}}));
     TryStart(d, obs, ok_hands, patient_ok);
     return;
   }
@@ -317,7 +334,18 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
     return;
   }
   last_ok_frame_ = obs.frame;
-  if (obs.t.us - dwell_since_.us >= hold_us_) Confirm(d, obs);
+  if (obs.t.us - dwell_since_.us >= hold_us_) {
+    const int64_t frames = obs.frame - samples_.front().frame + 1;
+    const double fraction = static_cast<double>(samples_.size()) / static_cast<double>(frames);
+    if (fraction < options_.min_ok_fraction) {
+      CancelDwell(d, obs.t, "withdrawn",
+                  Merge(frame_ev, Json{{"cause", "ok fraction"}, {"ok_frames", samples_.size()},
+                                       {"dwell_frames", frames}, {"min_ok_fraction", options_.min_ok_fraction}}));
+      TryStart(d, obs, ok_hands, patient_ok);
+      return;
+    }
+    Confirm(d, obs);
+  }
 }
 
 void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
@@ -329,6 +357,7 @@ void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
   r.confirmed_at = obs.t;
   r.frame = obs.frame;
   r.samples = static_cast<int>(samples_.size());
+  r.dwell_frames = static_cast<int>(obs.frame - samples_.front().frame + 1);
   double min_score = 1.0;
   for (const Sample& s : samples_) min_score = std::min(min_score, s.ok_score);
   request_ = r;

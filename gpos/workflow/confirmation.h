@@ -33,8 +33,14 @@
 // (armed). Each later frame:
 //   - camera_healthy false, a frame id that does not increase or a timestamp that goes back:
 //     cancelled ("camera unhealthy" / "frame id not increasing" / "timestamp not increasing").
-//   - the same track present but not OK (score under threshold, or no longer a technician):
-//     cancelled "withdrawn" (evidence cause "score").
+//   - the same track present but its score under threshold (or not ok): a frame without the OK,
+//     like a missed one (score_dips_are_gaps, the default): tolerated while the frames without the
+//     OK in a row are at most max_gap_frames, not sampled; one more and cancelled "withdrawn"
+//     (evidence cause "score"). With score_dips_are_gaps false, or a score that is not finite, the
+//     first such frame cancels. No longer a technician: cancelled "withdrawn" at once.
+//     A single hand's OK score varies from frame to frame with the sensor noise (0.2-0.9 on the
+//     shipped models for a hand held still), so one low frame is no evidence of a withdrawn hand;
+//     three in a row (100 ms at 30 FPS) are.
 //   - the same track OK but no longer eligible: cancelled with the refusal reason.
 //   - the track absent: tolerated for max_gap_frames frames by frame id (frames the camera dropped
 //     count); one more and cancelled "withdrawn" (cause "gap"). A different single technician OK
@@ -43,8 +49,11 @@
 //   - spread > max_spread_mm: cancelled "hold still", and a new dwell starts on this frame.
 //     spread = the largest distance of any dwell sample (target_scanner_mm of each OK frame) from
 //     the mean of all the samples so far (not a standard deviation: one outlier counts in full).
-//   - t - (first frame's t) >= hold_s, on a frame with the OK: confirmed. The request carries the
-//     mean target, the track, dwell_s, spread_mm and confirmed_at = that frame's t.
+//   - t - (first frame's t) >= hold_s, on a frame with the OK: confirmed, if at least
+//     min_ok_fraction of the dwell's frames (by frame id, first to this one: dropped frames count
+//     as without the OK) showed the OK; else cancelled "withdrawn" (cause "ok fraction") and a new
+//     dwell starts on this frame. The request carries the mean target, the track, dwell_s,
+//     spread_mm, the OK frames and confirmed_at = that frame's t.
 // A cancelled dwell goes back to idle (nothing was requested; any new dwell is a complete new
 // confirmation) and, in the same call, a new dwell starts if the frame allows one.
 //
@@ -135,6 +144,8 @@ StatusOr<EnableMode> ParseEnableMode(const std::string& s);
 struct ConfirmationOptions {
   double hold_s = 3.0;                    // dwell, s (rule 5: 3.0 s); in (0, 60]
   int max_gap_frames = 2;                 // frames without the OK tolerated in a dwell; [0, 30]
+  bool score_dips_are_gaps = true;        // a frame under ok_threshold is a frame without the OK (above)
+  double min_ok_fraction = 0.8;           // of the dwell's frames showing the OK, to confirm; [0, 1]
   double max_spread_mm = 10.0;            // target spread during the dwell (rule 6); > 0
   double ok_threshold = 0.5;              // ok_score needed for "OK"; (0, 1]
   double min_hand_height_mm = 30.0;       // above the surface (rules 7, 8); >= 0
@@ -167,6 +178,7 @@ struct MotionRequest {
   Timestamp confirmed_at;                   // the confirming frame's t
   FrameId frame = 0;                        // the confirming frame
   int samples = 0;                          // OK frames in the dwell
+  int dwell_frames = 0;                     // frames of the dwell by frame id (first to confirming)
   Json ToJson() const;
 };
 

@@ -226,23 +226,110 @@ TEST(ConfirmationTest, ChangeOfTrackInterruptsAndRestarts) {
   EXPECT_EQ(dr.m.track(), kTrack + 1);
 }
 
-TEST(ConfirmationTest, ScoreUnderThresholdResets) {
+TEST(ConfirmationTest, ScoreDipsOfTwoFramesContinueAThirdResets) {
   Driver dr;
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+  HandCandidate low = Tech();
+  low.ok_score = 0.49;
+  HandCandidate not_ok = Tech();
+  not_ok.ok = false;  // the perception's flag counts too
+  // Two frames without the OK (under threshold, not ok) from the dwell's track: still pending.
+  EXPECT_TRUE(dr.Frame({low}).events.empty());
+  EXPECT_TRUE(dr.Frame({not_ok}).events.empty());
+  EXPECT_EQ(dr.m.state(), State::kPending);
+  EXPECT_TRUE(dr.Frame({Tech()}).events.empty());
+  // A dip and a missed frame count together: the third frame without the OK in a row resets.
+  dr.Frame({low});
+  dr.Frame({});
+  Decision d = dr.Frame({low});
+  ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled"}));
+  EXPECT_EQ(d.events[0].reason, "withdrawn");
+  EXPECT_EQ(d.events[0].evidence["cause"], "score");
+  EXPECT_EQ(d.events[0].evidence["frames_without_ok"], 3);
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+}
+
+TEST(ConfirmationTest, DipFramesAreNotSampledAndTheDwellStillEndsAtHoldS) {
+  Driver dr;
+  const Vec3d p0(10, 50, -300);
+  HandCandidate low = Tech(kTrack, p0 + Vec3d(0, 0, 100));  // a dip's target is far off: not sampled
+  low.ok_score = 0.3;
+  dr.Frame({Tech(kTrack, p0)});
+  const int64_t t0 = dr.t_us;
+  Decision d;
+  for (int k = 1; k <= 90; ++k) d = dr.Frame({k % 10 == 5 ? low : Tech(kTrack, p0)});
+  ASSERT_EQ(dr.t_us - t0, 90 * kFrameUs);  // 2.99997 s
+  EXPECT_FALSE(d.has_event("confirmed"));
+  d = dr.FrameAt(t0 + 3'000'000, {Tech(kTrack, p0)});
+  ASSERT_TRUE(d.has_event("confirmed"));
+  const Json& c = d.events[0].evidence;
+  EXPECT_EQ(c["samples"], 92 - 9);  // 92 frames, 9 dips
+  EXPECT_EQ(c["dwell_frames"], 92);
+  EXPECT_NEAR(c["spread_mm"].get<double>(), 0.0, 1e-9);
+}
+
+TEST(ConfirmationTest, NonFiniteScoreOrPatientFlagEndsTheDwellAtOnce) {
+  Driver dr;
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+  HandCandidate nan = Tech();
+  nan.ok_score = std::nan("");
+  Decision d = dr.Frame({nan});
+  ASSERT_TRUE(d.has_event("cancelled"));
+  EXPECT_EQ(d.events[0].reason, "withdrawn");
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+  HandCandidate patient = Tech();
+  patient.technician = false;
+  EXPECT_TRUE(dr.Frame({patient}).has_event("cancelled"));
+}
+
+TEST(ConfirmationTest, StrictScoreRuleWhenDipsAreNotGaps) {
+  ConfirmationOptions o;
+  o.score_dips_are_gaps = false;
+  Driver dr(o);
   for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
   HandCandidate low = Tech();
   low.ok_score = 0.49;
   Decision d = dr.Frame({low});
   ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled"}));
-  EXPECT_EQ(d.events[0].reason, "withdrawn");
   EXPECT_EQ(d.events[0].evidence["cause"], "score");
-  HandCandidate not_ok = Tech();
-  not_ok.ok = false;  // the perception's flag counts too
-  dr.Frame({Tech()});
-  EXPECT_TRUE(dr.Frame({not_ok}).has_event("cancelled"));
-  HandCandidate nan = Tech();
-  nan.ok_score = std::nan("");
-  dr.Frame({Tech()});
-  EXPECT_TRUE(dr.Frame({nan}).has_event("cancelled"));
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+}
+
+TEST(ConfirmationTest, AnotherHandsOkDuringADipInterrupts) {
+  Driver dr;
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+  HandCandidate low = Tech();
+  low.ok_score = 0.3;
+  Decision d = dr.Frame({low, Tech(kTrack + 1)});
+  ASSERT_TRUE(d.has_event("cancelled"));
+  EXPECT_EQ(d.events[0].reason, "interrupted");
+  EXPECT_EQ(dr.m.track(), kTrack + 1);  // a new dwell from the other hand
+}
+
+TEST(ConfirmationTest, TooFewOkFramesInTheDwellDoNotConfirm) {
+  // Two dips in every five frames: never three in a row, but 60 % OK < min_ok_fraction 0.8.
+  Driver dr;
+  HandCandidate low = Tech();
+  low.ok_score = 0.3;
+  bool cancelled = false;
+  for (int k = 0; k < 95; ++k) {
+    Decision d = dr.Frame({(k % 5 == 1 || k % 5 == 2) ? low : Tech()});
+    EXPECT_FALSE(d.has_event("confirmed")) << k;
+    for (const WorkflowEvent& e : d.events)
+      if (e.kind == "cancelled") {
+        cancelled = true;
+        EXPECT_EQ(e.evidence["cause"], "ok fraction");
+        EXPECT_LT(e.evidence["ok_frames"].get<double>() / e.evidence["dwell_frames"].get<double>(), 0.8);
+      }
+  }
+  EXPECT_TRUE(cancelled);
+  // The same pattern with min_ok_fraction 0.5 confirms.
+  ConfirmationOptions o;
+  o.min_ok_fraction = 0.5;
+  Driver lax(o);
+  bool confirmed = false;
+  for (int k = 0; k < 95 && !confirmed; ++k) confirmed = lax.Frame({(k % 5 == 1 || k % 5 == 2) ? low : Tech()}).has_event("confirmed");
+  EXPECT_TRUE(confirmed);
 }
 
 // ---- spread ------------------------------------------------------------------------------------
@@ -702,6 +789,8 @@ TEST(ConfirmationTest, OptionsAreValidated) {
   bad([](ConfirmationOptions& o) { o.hold_s = std::nan(""); }, "hold_s");
   bad([](ConfirmationOptions& o) { o.max_gap_frames = -1; }, "max_gap_frames");
   bad([](ConfirmationOptions& o) { o.max_spread_mm = 0; }, "max_spread_mm");
+  bad([](ConfirmationOptions& o) { o.min_ok_fraction = 1.01; }, "min_ok_fraction");
+  bad([](ConfirmationOptions& o) { o.min_ok_fraction = std::nan(""); }, "min_ok_fraction");
   bad([](ConfirmationOptions& o) { o.ok_threshold = 1.5; }, "ok_threshold");
   bad([](ConfirmationOptions& o) { o.min_hand_height_mm = -1; }, "min_hand_height_mm");
   bad([](ConfirmationOptions& o) { o.min_depth_valid_fraction = 2; }, "min_depth_valid_fraction");
@@ -959,6 +1048,11 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     if (n_ok > 1) return "two OK hands during the dwell";
     if (n_ok == 1 && !(mine && mine->technician && is_ok(*mine)))
       return "another track's OK during the dwell";
+    // A dip (the track present, a technician, a finite score, but not OK) is a frame without the
+    // OK, as an absent track is; anything else about the track must be eligible.
+    const bool dip = mine && o.score_dips_are_gaps && mine->technician && std::isfinite(mine->ok_score) &&
+                     !is_ok(*mine);
+    if (dip) mine = nullptr;
     if (mine && !eligible(*mine)) return "the track not eligible during the dwell";
     if (mine) {
       if (last_ok >= 0 && e.obs.frame - last_ok - 1 > o.max_gap_frames) return "gap in the dwell";
@@ -973,6 +1067,16 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
       return "gap in the dwell";
     }
     if ((i == i_s || i == i_c) && !mine) return "the dwell does not start and end on the OK";
+  }
+  {
+    FrameId first = -1, last = -1;
+    for (int64_t i = i_s; i <= i_c; ++i)
+      if (log[i].type == LogEntry::kObs) {
+        if (first < 0) first = log[i].obs.frame;
+        last = log[i].obs.frame;
+      }
+    if (static_cast<double>(targets.size()) < o.min_ok_fraction * static_cast<double>(last - first + 1))
+      return "too few OK frames in the dwell";
   }
   Vec3d mean = Vec3d::Zero();
   for (const Vec3d& v : targets) mean += v;
@@ -1046,6 +1150,9 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     o.max_gap_frames = static_cast<int>(rng() % 4);
     o.enable = (rng() % 2) ? EnableMode::kHold : EnableMode::kTrigger;
     o.rearm_clear_s = (rng() % 2) ? 1.0 : 0.3;
+    o.score_dips_are_gaps = rng() % 4 != 0;
+    const double fractions[] = {0.0, 0.8, 0.95};
+    o.min_ok_fraction = fractions[rng() % 3];
     const bool patient_only = episode % 10 == 9;
     const double q = episode % 2 == 0 ? 0.1 : 1.0;  // clean and noisy scenes: rates of faults x q
     ConfirmationMachine m = Make(o);
