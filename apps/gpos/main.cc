@@ -4,6 +4,7 @@
 
 #include "apps/gpos/commands.h"
 #include "gpos/core/log.h"
+#include "gpos/core/malloc_tuning.h"
 #include "gpos/sim/sim_source.h"
 
 namespace gpos::cli {
@@ -24,6 +25,7 @@ void Fail(const Status& s) {
 }  // namespace gpos::cli
 
 int main(int argc, char** argv) {
+  gpos::TuneMallocForSteadyState();  // frame buffers stay in the heap (core/malloc_tuning.h)
   CLI::App app{
       "gpos: gesture-driven patient positioning.\n"
       "A ceiling RGB-D camera sees the technician's OK sign over the coil; gpos confirms it and\n"
