@@ -118,6 +118,7 @@ Json ConfirmationOptions::ToJson() const {
   return Json{{"hold_s", hold_s},
               {"max_gap_frames", max_gap_frames},
               {"score_dips_are_gaps", score_dips_are_gaps},
+              {"depth_dropouts_are_gaps", depth_dropouts_are_gaps},
               {"min_ok_fraction", min_ok_fraction},
               {"max_spread_mm", max_spread_mm},
               {"ok_threshold", ok_threshold},
@@ -320,6 +321,9 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
   }
   const std::string why = Ineligibility(*mine);
   if (!why.empty()) {
+    const bool dropout = why == "no target" || why == "depth invalid" || why == "hand height unknown";
+    if (options_.depth_dropouts_are_gaps && dropout && obs.frame - last_ok_frame_ <= options_.max_gap_frames)
+      return;  // no sample from this frame; the OK is still there
     CancelDwell(d, obs.t, why, HandEvidence(*mine, obs.frame));
     TryStart(d, obs, ok_hands, patient_ok);
     return;

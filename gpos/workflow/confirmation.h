@@ -41,7 +41,11 @@
 //     A single hand's OK score varies from frame to frame with the sensor noise (0.2-0.9 on the
 //     shipped models for a hand held still), so one low frame is no evidence of a withdrawn hand;
 //     three in a row (100 ms at 30 FPS) are.
-//   - the same track OK but no longer eligible: cancelled with the refusal reason.
+//   - the same track OK but no longer eligible: cancelled with the refusal reason; except, with
+//     depth_dropouts_are_gaps (the default), a frame that only lacks its depth reading ("no
+//     target", "depth invalid", "hand height unknown": the sensor's holes along the fingers come
+//     and go) is a frame without a sample, tolerated like a missed frame (max_gap_frames in a
+//     row). "flat hand", "plane fallback target" and a target that is not finite cancel at once.
 //   - the track absent: tolerated for max_gap_frames frames by frame id (frames the camera dropped
 //     count); one more and cancelled "withdrawn" (cause "gap"). A different single technician OK
 //     hand instead: cancelled "interrupted" (change of track).
@@ -145,6 +149,7 @@ struct ConfirmationOptions {
   double hold_s = 3.0;                    // dwell, s (rule 5: 3.0 s); in (0, 60]
   int max_gap_frames = 2;                 // frames without the OK tolerated in a dwell; [0, 30]
   bool score_dips_are_gaps = true;        // a frame under ok_threshold is a frame without the OK (above)
+  bool depth_dropouts_are_gaps = true;    // a frame without a depth reading is a frame without a sample
   double min_ok_fraction = 0.8;           // of the dwell's frames showing the OK, to confirm; [0, 1]
   double max_spread_mm = 10.0;            // target spread during the dwell (rule 6); > 0
   double ok_threshold = 0.5;              // ok_score needed for "OK"; (0, 1]

@@ -282,6 +282,39 @@ TEST(ConfirmationTest, NonFiniteScoreOrPatientFlagEndsTheDwellAtOnce) {
   EXPECT_TRUE(dr.Frame({patient}).has_event("cancelled"));
 }
 
+TEST(ConfirmationTest, DepthDropoutsOfTwoFramesContinueFlatHandCancelsAtOnce) {
+  Driver dr;
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+  HandCandidate no_target = Tech();
+  no_target.target_scanner_mm.reset();
+  HandCandidate holes = Tech();
+  holes.depth_valid_fraction = 0.1;
+  EXPECT_TRUE(dr.Frame({no_target}).events.empty());
+  EXPECT_TRUE(dr.Frame({holes}).events.empty());
+  EXPECT_EQ(dr.m.state(), State::kPending);
+  dr.Frame({Tech()});
+  dr.Frame({holes});
+  dr.Frame({no_target});
+  Decision d = dr.Frame({holes});  // the third frame in a row without a sample
+  ASSERT_TRUE(d.has_event("cancelled"));
+  EXPECT_EQ(d.events[0].reason, "depth invalid");
+  // A flat hand (a photo) is evidence, not a dropout: the first frame cancels.
+  for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+  HandCandidate flat = Tech();
+  flat.hand_height_mm = 3.0;
+  d = dr.Frame({flat});
+  ASSERT_TRUE(d.has_event("cancelled"));
+  EXPECT_EQ(d.events[0].reason, "flat hand");
+  // And without the option the first dropout cancels.
+  ConfirmationOptions o;
+  o.depth_dropouts_are_gaps = false;
+  Driver strict(o);
+  for (int k = 0; k < 30; ++k) strict.Frame({Tech()});
+  d = strict.Frame({holes});
+  ASSERT_TRUE(d.has_event("cancelled"));
+  EXPECT_EQ(d.events[0].reason, "depth invalid");
+}
+
 TEST(ConfirmationTest, StrictScoreRuleWhenDipsAreNotGaps) {
   ConfirmationOptions o;
   o.score_dips_are_gaps = false;
@@ -1052,7 +1085,17 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     // OK, as an absent track is; anything else about the track must be eligible.
     const bool dip = mine && o.score_dips_are_gaps && mine->technician && std::isfinite(mine->ok_score) &&
                      !is_ok(*mine);
-    if (dip) mine = nullptr;
+    // A depth dropout (OK, but no target / invalid depth / unknown height, in the machine's order
+    // of reasons) is a frame without a sample too.
+    auto dropout = [&](const HandCandidate& h) {
+      if (!h.target_scanner_mm) return true;
+      if (!h.target_from_depth || !h.target_scanner_mm->allFinite()) return false;
+      if (!(h.depth_valid_fraction >= o.min_depth_valid_fraction)) return true;
+      return !h.hand_height_mm.has_value() || !std::isfinite(*h.hand_height_mm);
+    };
+    if (dip || (mine && o.depth_dropouts_are_gaps && mine->technician && is_ok(*mine) && !eligible(*mine) &&
+                dropout(*mine)))
+      mine = nullptr;
     if (mine && !eligible(*mine)) return "the track not eligible during the dwell";
     if (mine) {
       if (last_ok >= 0 && e.obs.frame - last_ok - 1 > o.max_gap_frames) return "gap in the dwell";
@@ -1151,6 +1194,7 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     o.enable = (rng() % 2) ? EnableMode::kHold : EnableMode::kTrigger;
     o.rearm_clear_s = (rng() % 2) ? 1.0 : 0.3;
     o.score_dips_are_gaps = rng() % 4 != 0;
+    o.depth_dropouts_are_gaps = rng() % 4 != 0;
     const double fractions[] = {0.0, 0.8, 0.95};
     o.min_ok_fraction = fractions[rng() % 3];
     const bool patient_only = episode % 10 == 9;
