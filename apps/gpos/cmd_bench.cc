@@ -243,6 +243,7 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
               {"frames_timed", latency.size()},
               {"distinct_frames", frames.size()},
               {"threads", po.threads},
+              {"refine_crops", po.refine_crops},
               {"backend", pipe->Describe()["backend"]},
               {"hardware_threads", std::thread::hardware_concurrency()}};
   std::cout << out.dump(2) << "\n";
@@ -287,6 +288,8 @@ void AddBenchCommand(CLI::App& app) {
   pc->add_option("--models", b.p.models_dir, "folder with manifest.json and the models")->capture_default_str();
   pc->add_option("--backend", b.p.backend, "opencv | torch")->capture_default_str();
   pc->add_option("--threads", b.p.threads, "backend threads per network")->capture_default_str();
+  pc->add_flag("--refine-crops,!--no-refine-crops", b.p.refine_crops,
+               "crop each hand again from its landmarks and rerun the hand models (pipeline.h)")->capture_default_str();
   pc->add_flag("--quiet", b.quiet, "no progress bar");
   pc->footer(
       "Frames come from the digital twin; rendering is not timed. Latency is one Process call (a\n"

@@ -51,7 +51,9 @@ TEST(RoomPoseTwinTest, MonitorPassesAnUnmovedCameraAndFailsAKnockedOne) {
     }
     EXPECT_EQ(m.estimates(), 3);  // at frames 29, 44 and 59 (0-based)
     EXPECT_EQ(m.last().healthy, !moved) << m.last().reason;
-    if (moved) EXPECT_THAT(m.last().reason, ::testing::HasSubstr("camera moved since calibration"));
+    if (moved) {
+      EXPECT_THAT(m.last().reason, ::testing::HasSubstr("camera moved since calibration"));
+    }
   }
 }
 
@@ -61,7 +63,9 @@ TEST(RoomPoseTwinTest, BadCameraShiftsAreRefused) {
                           "idle?seed=3&camera_shift_at=2", "idle?seed=3&camera_shift_mm=1,0,0&camera_shift_at=-1"}) {
     auto src = sim::SimFrameSource::Open(bad, 1);
     EXPECT_FALSE(src.ok()) << bad;
-    if (!src.ok()) EXPECT_THAT(src.status().message(), ::testing::HasSubstr("camera_shift")) << bad;
+    if (!src.ok()) {
+      EXPECT_THAT(src.status().message(), ::testing::HasSubstr("camera_shift")) << bad;
+    }
   }
   GPOS_ASSERT_OK_AND_ASSIGN(auto ok, sim::SimFrameSource::Open("idle?seed=3&camera_shift_mm=1,0,-2&camera_shift_at=1.5", 1));
   EXPECT_THAT(ok->description(), ::testing::HasSubstr("camera_shift_mm=1,0,-2&camera_shift_at=1.5"));

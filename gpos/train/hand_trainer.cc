@@ -466,7 +466,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
       if (o.model == HandModel::kLandmarks) {
         for (double thr : {0.05, 0.1, 0.2}) {
           GPOS_ASSIGN_OR_RETURN(eval::PckResult p, eval::PckAccuracy(kp2, thr));
-          char key[16];
+          char key[32];
           std::snprintf(key, sizeof(key), "pck_%g", thr);
           std::string k = key;
           std::replace(k.begin(), k.end(), '.', '_');
