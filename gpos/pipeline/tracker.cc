@@ -44,6 +44,8 @@ Status TrackerOptions::Validate() const {
     os << "max_center_distance_diag must be >= 0, got " << max_center_distance_diag;
   else if (!(velocity_smoothing > 0 && velocity_smoothing <= 1))
     os << "velocity_smoothing must be in (0, 1], got " << velocity_smoothing;
+  else if (established_hits < 0)
+    os << "established_hits must be >= 0, got " << established_hits;
   if (!os.str().empty()) return InvalidArgumentError("TrackerOptions: " + os.str());
   GPOS_RETURN_IF_ERROR(ring_filter.Validate().WithContext("TrackerOptions.ring_filter"));
   GPOS_RETURN_IF_ERROR(point_filter.Validate().WithContext("TrackerOptions.point_filter"));
@@ -98,8 +100,9 @@ StatusOr<TrackerUpdate> HandTracker::Update(double t_s,
     t.observation_index = -1;
   }
 
-  // 2. Admissible pairs and their costs.
+  // 2. Admissible pairs and their costs; tier 0 for the established tracks (options).
   struct Pair {
+    int tier;
     double cost;
     size_t track, obs;
   };
@@ -114,12 +117,15 @@ StatusOr<TrackerUpdate> HandTracker::Update(double t_s,
       const double dist = (t.predicted_box.center() - o.box.center()).norm();
       const double nd = diag > 0 ? dist / diag : (dist > 0 ? INFINITY : 0.0);
       if (!(iou >= options_.min_iou || nd <= options_.max_center_distance_diag)) continue;
-      pairs.push_back({(1.0 - iou) + nd, ti, oi});
+      const bool established = options_.established_hits > 0 && t.hits >= options_.established_hits &&
+                               t.consecutive_misses == 0;
+      pairs.push_back({established ? 0 : 1, (1.0 - iou) + nd, ti, oi});
     }
   }
-  // 3. Greedy, cheapest first; ties by track (creation order = id order), then observation.
+  // 3. Greedy, established tracks first, cheapest first; ties by track (creation order = id
+  // order), then observation.
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
-    return std::tie(a.cost, a.track, a.obs) < std::tie(b.cost, b.track, b.obs);
+    return std::tie(a.tier, a.cost, a.track, a.obs) < std::tie(b.tier, b.cost, b.track, b.obs);
   });
   std::vector<int> track_of_obs(observations.size(), -1);
   std::vector<bool> track_used(tracks_.size(), false);

@@ -148,6 +148,12 @@ struct TrackerOptions {
   bool keep_patient_flag = true;                // a patient observation never continues a
                                                 // technician's track, and vice versa
   double velocity_smoothing = 0.5;              // weight of the newest velocity sample, (0, 1]
+  // Tracks with at least this many matches, matched in the previous frame, are matched first
+  // (cheapest first among them), then the others: a short-lived track born on a second, shifted
+  // box of the same hand (the detector's boxes jump between two positions on a hand held still)
+  // does not take the hand's identity, and with it the confirmation and the hold-to-run enable,
+  // from the track that has followed it for seconds. 0 = one greedy pass over all tracks.
+  int established_hits = 5;
   OneEuroOptions ring_filter{1.0, 0.05, 1.0};   // ring centre, px
   OneEuroOptions point_filter{1.0, 0.02, 1.0};  // 3D target, mm
   Status Validate() const;

@@ -170,6 +170,36 @@ TEST(HandTrackerTest, TwoHandsCrossingKeepTheirIds) {
     }
 }
 
+TEST(HandTrackerTest, ADuplicateBoxsYoungTrackDoesNotTakeTheHandsId) {
+  // A hand held at (100, 200) for 2 s; from frame 60 the detector also reports a second box,
+  // shifted 12 px down-right, for 3 frames; then only that shifted box: the hand's own track
+  // must continue on it (it is within the gate of both), the duplicate's track must not.
+  for (int established : {5, 0}) {
+    SCOPED_TRACE(::testing::Message() << "established_hits " << established);
+    TrackerOptions o;
+    o.established_hits = established;
+    HandTracker tracker = MakeTracker(o);
+    int k = 0;
+    for (; k < 60; ++k) GPOS_ASSERT_OK(tracker.Update(k * kDt, {Obs(100, 200)}).status());
+    int64_t dup = 0;
+    for (; k < 63; ++k) {
+      GPOS_ASSERT_OK_AND_ASSIGN(TrackerUpdate u, tracker.Update(k * kDt, {Obs(100, 200), Obs(112, 212)}));
+      EXPECT_EQ(u.ids[0], 1);
+      dup = u.ids[1];
+    }
+    ASSERT_NE(dup, 1);
+    // Only the shifted box: it is the duplicate track's exact position, 17 px from the hand's.
+    GPOS_ASSERT_OK_AND_ASSIGN(TrackerUpdate u, tracker.Update(k * kDt, {Obs(112, 212)}));
+    if (established > 0)
+      EXPECT_EQ(u.ids[0], 1) << "the hand's track keeps its identity";
+    else
+      EXPECT_EQ(u.ids[0], dup) << "one greedy pass: the cheaper, younger track takes it";
+  }
+  TrackerOptions bad;
+  bad.established_hits = -1;
+  EXPECT_THAT(HandTracker::Create(bad).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("established_hits")));
+}
+
 TEST(HandTrackerTest, FiveFrameOcclusionKeepsTheId) {
   HandTracker tracker = MakeTracker();
   for (int k = 0; k < 40; ++k) {
