@@ -290,6 +290,8 @@ void AddBenchCommand(CLI::App& app) {
   pc->add_option("--threads", b.p.threads, "backend threads per network")->capture_default_str();
   pc->add_flag("--refine-crops,!--no-refine-crops", b.p.refine_crops,
                "crop each hand again from its landmarks and rerun the hand models (pipeline.h)")->capture_default_str();
+  pc->add_flag("--track-crops,!--no-track-crops", b.p.track_crops,
+                "crop a hand seen in the previous frame from its keypoints there (pipeline.h)")->capture_default_str();
   pc->add_flag("--quiet", b.quiet, "no progress bar");
   pc->footer(
       "Frames come from the digital twin; rendering is not timed. Latency is one Process call (a\n"

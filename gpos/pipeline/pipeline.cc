@@ -97,7 +97,8 @@ Json FrameResult::ToJson() const {
            {"estimated", h.estimated}};
     if (h.estimated) {
       j["crop_refined"] = h.crop_refined;
-      if (h.crop_refined) {
+      j["crop_tracked"] = h.crop_tracked;
+      if (h.crop_refined || h.crop_tracked) {
         j["crop_box"] = BoxToJson(h.crop_box);
         j["crop_angle_deg"] = h.crop_angle_deg;
       }
@@ -159,6 +160,12 @@ struct Pipeline::Impl {
   std::optional<PinholeCamera> camera;
   std::optional<TargetGeometry> geometry;  // nullopt without T_scanner_camera
   std::optional<HandTracker> tracker;
+  // track_crops: the hands estimated in the last processed frame (detector box, keypoint crop).
+  struct PrevCrop {
+    Box2d det_box;
+    RefinedCrop crop;
+  };
+  std::vector<PrevCrop> prev_crops;
 
   void Localize(const Frame& frame, HandResult* h) const;
 };
@@ -260,7 +267,10 @@ Status Pipeline::SetCalibration(const PinholeCamera& camera, const std::optional
   return OkStatus();
 }
 
-void Pipeline::Reset() { impl_->tracker->Reset(); }
+void Pipeline::Reset() {
+  impl_->tracker->Reset();
+  impl_->prev_crops.clear();
+}
 
 Json Pipeline::Describe() const {
   const Impl& I = *impl_;
@@ -274,6 +284,7 @@ FrameResult Pipeline::Skip(const Frame& frame) {
   r.frame_id = frame.id;
   r.timestamp = frame.timestamp;
   r.detector_ran = false;
+  impl_->prev_crops.clear();  // the hands may have moved: the next crops come from the detector
   if (impl_->o.track) impl_->tracker->Update(frame.timestamp.seconds(), {}).status().IgnoreError();
   return r;
 }
@@ -320,10 +331,26 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
   std::vector<hands::HandCropInput> crops;
   crops.reserve(order.size());
   const int S = I.hand_models->input_size();
+  std::vector<bool> prev_used(I.prev_crops.size(), false);
   for (int i : order) {
     HandResult& h = r.hands[i];
     h.crop_box = h.det.box;
     h.crop_angle_deg = h.det.angle_deg;
+    if (I.o.track_crops && I.o.track) {
+      int best = -1;
+      double best_iou = I.o.refine_min_iou;
+      for (size_t k = 0; k < I.prev_crops.size(); ++k) {
+        if (prev_used[k]) continue;
+        const double iou = IoU(I.prev_crops[k].det_box, h.det.box);
+        if (iou >= best_iou) best = static_cast<int>(k), best_iou = iou;
+      }
+      if (best >= 0) {
+        prev_used[best] = true;
+        h.crop_box = I.prev_crops[best].crop.box;
+        h.crop_angle_deg = I.prev_crops[best].crop.angle_deg;
+        h.crop_tracked = true;
+      }
+    }
     crops.push_back(hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S));
   }
   const auto t_crop = Clock::now();
@@ -332,7 +359,8 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
   // 4-5. Landmarks, then pose + gesture, all hands in one batch each.
   hands::HandModelsTimings ht;
   std::vector<hands::HandEstimate> est;
-  if (!I.o.refine_crops) {
+  const bool all_tracked = std::all_of(order.begin(), order.end(), [&](int i) { return r.hands[i].crop_tracked; });
+  if (!I.o.refine_crops || all_tracked) {
     GPOS_ASSIGN_OR_RETURN(est, I.hand_models->Run(crops, &ht));
   } else {
     // Landmarks on the detector's crops, then landmarks + pose + gesture on the refined ones.
@@ -341,6 +369,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     t1.landmarks_ms = Ms(t_crop, Clock::now());
     for (size_t n = 0; n < order.size(); ++n) {
       HandResult& h = r.hands[order[n]];
+      if (h.crop_tracked) continue;  // already cut from keypoints
       const RefinedCrop rc = RefinedCropFromKeypoints(first[n].keypoints_frame_px, frame, I.camera);
       if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
       h.crop_box = rc.box;
@@ -352,6 +381,14 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     ht.landmarks_ms += t1.landmarks_ms;
   }
   const auto t_models = Clock::now();
+  if (I.o.track_crops && I.o.track) {  // frames that follow each other (not eval benchmark's)
+    I.prev_crops.clear();
+    for (size_t n = 0; n < order.size(); ++n) {
+      const RefinedCrop rc = RefinedCropFromKeypoints(est[n].keypoints_frame_px, frame, I.camera);
+      if (rc.box.area() > 0 && IoU(rc.box, r.hands[order[n]].det.box) >= I.o.refine_min_iou)
+        I.prev_crops.push_back({r.hands[order[n]].det.box, rc});
+    }
+  }
   r.stage_ms["landmarks"] = ht.landmarks_ms;
   r.stage_ms["pose"] = ht.pose_ms;
 

@@ -66,6 +66,13 @@ struct PipelineOptions {
   // landmarks went astray) is not used.
   bool refine_crops = false;
   double refine_min_iou = 0.3;
+  // Crops that follow the hand: a technician hand whose detector box overlaps (IoU >= refine_min_iou)
+  // the box of a hand estimated in the previous processed frame is cropped from that hand's
+  // keypoints (their box and angle, as refine_crops), not from its own detector box: the crop
+  // then stays put on a hand held still while the detector's box jumps between positions, at no
+  // extra network cost (MediaPipe's hand tracking does the same). A frame the duty cycle skipped,
+  // Reset or no overlap: the detector's box (and refine_crops, if on). Only with track on.
+  bool track_crops = false;
   // The depth disc's radius is set per hand from its ring (RingDepthRadiusPx: inside the hole).
   // Readings nearer than the hand's own depth (on its ring keypoints) + hand_margin_mm are the
   // fingers and are left out. When the disc inside the hole has too few readings (structured-light
@@ -105,6 +112,7 @@ struct HandResult {
   std::string target_source = "none";  // "depth" | "plane_fallback" | "none"
   std::string no_target_reason;        // "" when target_source == "depth"
   bool crop_refined = false;           // the estimate is from the landmark-refined crop
+  bool crop_tracked = false;           // ... from the previous frame's keypoints (track_crops)
   Box2d crop_box;                      // the box and angle the estimate's crop was cut from
   double crop_angle_deg = 0;
 };
