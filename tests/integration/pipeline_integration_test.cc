@@ -166,6 +166,61 @@ TEST_F(PipelineIntegrationTest, TrackIdIsStableWhileTheOkHandIsHeld) {
   EXPECT_GE(most, ok_frames * 9 / 10) << ok_ids.size() << " ids";
 }
 
+TEST_F(PipelineIntegrationTest, CropsFromKeypointsRefineAndFollowTheHand) {
+  // ok_hold seed 3 over its hold: with refine_crops every estimated hand is cut again from its own
+  // keypoints; with track_crops a hand of the previous processed frame is cut from its keypoints
+  // there, except after a skipped frame or a Reset. The OK hand stays OK either way.
+  for (int mode = 0; mode < 2; ++mode) {
+    SCOPED_TRACE(mode == 0 ? "refine_crops" : "track_crops");
+    GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("ok_hold?seed=3", 2));
+    PipelineOptions po;
+    po.models_dir = ModelsDir();
+    po.refine_crops = mode == 0;
+    po.track_crops = mode == 1;
+    GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+    GPOS_ASSERT_OK(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
+    int processed = 0, ok_frames = 0, tracked = 0, refined = 0;
+    while (true) {
+      GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
+      if (!f) break;
+      const double t = f->timestamp.seconds();
+      if (t < 2.0) continue;
+      if (processed == 12) {
+        pipe->Skip(*f);  // the duty cycle skips one: the next crops come from the detector
+        ++processed;
+        continue;
+      }
+      if (processed == 20) pipe->Reset();
+      GPOS_ASSERT_OK_AND_ASSIGN(FrameResult r, pipe->Process(*f));
+      for (const HandResult& h : r.hands) {
+        if (!h.estimated) continue;
+        EXPECT_GE(IoU(h.crop_box, h.det.box), po.refine_min_iou) << "frame " << f->id;
+        const bool first = processed == 0 || processed == 13 || processed == 20;
+        if (mode == 1 && first) {
+          EXPECT_FALSE(h.crop_tracked) << "frame " << f->id;
+        }
+        if (mode == 0) {
+          EXPECT_FALSE(h.crop_tracked);
+        }
+        tracked += h.crop_tracked;
+        refined += h.crop_refined;
+      }
+      ok_frames += r.best_hand >= 0 && r.hands[r.best_hand].ok;
+      if (++processed == 26) break;
+    }
+    EXPECT_GE(ok_frames, 20) << "of 25 processed frames";
+    if (mode == 0) {
+      EXPECT_GE(refined, 25);
+    } else {
+      EXPECT_GE(tracked, 20);
+    }
+  }
+  PipelineOptions bad;
+  bad.models_dir = ModelsDir();
+  bad.refine_min_iou = 1.5;
+  EXPECT_THAT(Pipeline::Create(bad).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("refine min IoU")));
+}
+
 TEST_F(PipelineIntegrationTest, MissingDepthOrCalibrationGivesAFlaggedNoTarget) {
   GPOS_ASSERT_OK_AND_ASSIGN(data::BenchmarkSet set, data::ReadTwinBenchmark(bench_dir()));
   PipelineOptions po;
