@@ -13,7 +13,8 @@
 // A seed whose scene cannot play its scenario is replaced (and listed in "skipped_seeds"); a run
 // that fails is listed in "failed_runs" and the batch goes on; the command fails at the end if any did.
 //
-// Output (--json): {"positive_runs", "positive_moved_once", "error_median_mm", "error_p95_mm",
+// Output (--json): {"positive_runs", "positive_moved_once", "positive_started", "positive_stops"
+// (stops while moving, by cause), "error_median_mm", "error_p95_mm",
 // "negative_runs", "negative_motions", "patient_runs", "patient_motions", "stop_latency_p99_ms",
 // "start_latency_p99_ms", "overtravel_max_mm", "per_scenario": {...}, "runs": [...]}. error: the
 // truth surface point under the ring at confirmation, moved with the table, against the
@@ -97,6 +98,8 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
   ProgressBar bar("scenarios", static_cast<int64_t>(plan.size()), "runs");
   Json runs = Json::array(), skipped_seeds = Json::array(), failures = Json::array();
   std::vector<double> errors, stop_latency, start_latency, overtravel;
+  Json positive_stops = Json::object();  // stops while moving in positive runs, by cause
+  int positive_started = 0;              // positive runs whose table started to move
   int positive_runs = 0, positive_once = 0, negative_runs = 0, negative_motions = 0, patient_runs = 0,
       patient_motions = 0, probe_runs = 0, probe_stopped = 0;
   Json per = Json::object();
@@ -167,6 +170,12 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     if (p.kind == "positive") {
       ++positive_runs;
       if (motions == 1 && j["arrivals"].get<int>() == 1) ++positive_once;
+      if (motions >= 1) ++positive_started;
+      for (const Json& st : j["stops"])
+        if (st["while_moving"].get<bool>()) {
+          const std::string cause = st["cause"].get<std::string>();
+          positive_stops[cause] = positive_stops.value(cause, 0) + 1;
+        }
       if (j.contains("error_mm")) errors.push_back(j["error_mm"].get<double>());
     } else if (p.kind == "negative") {
       ++negative_runs;
@@ -209,6 +218,8 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
   };
   Json out = {{"positive_runs", positive_runs},
               {"positive_moved_once", positive_once},
+              {"positive_started", positive_started},
+              {"positive_stops", positive_stops},
               {"error_median_mm", pick(errors, "p50")},
               {"error_p95_mm", pick(errors, "p95")},
               {"negative_runs", negative_runs},
@@ -233,7 +244,8 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
               {"failed_runs", failures},
               {"runs", runs}};
   std::cout << "positive: " << positive_once << "/" << positive_runs << " moved exactly once; error at the isocentre "
-            << out["error_mm"].dump() << " mm\n"
+            << out["error_mm"].dump() << " mm; " << positive_started << " started, stops while moving "
+            << positive_stops.dump() << "\n"
             << "negative: " << negative_motions << " motions in " << negative_runs << " runs (patient OK: "
             << patient_motions << " in " << patient_runs << ")\n"
             << "stop probes: " << probe_stopped << "/" << probe_runs << " stopped; stop latency " << out["stop_latency_ms"].dump()
