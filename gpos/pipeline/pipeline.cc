@@ -342,7 +342,9 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
       for (size_t k = 0; k < I.prev_crops.size(); ++k) {
         if (prev_used[k]) continue;
         const double iou = IoU(I.prev_crops[k].det_box, h.det.box);
-        if (iou >= best_iou) best = static_cast<int>(k), best_iou = iou;
+        // ... and the keypoint box must still cover this detection (a hand that moved far: no).
+        if (iou >= best_iou && IoU(I.prev_crops[k].crop.box, h.det.box) >= I.o.refine_min_iou)
+          best = static_cast<int>(k), best_iou = iou;
       }
       if (best >= 0) {
         prev_used[best] = true;

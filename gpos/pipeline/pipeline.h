@@ -67,7 +67,8 @@ struct PipelineOptions {
   bool refine_crops = false;
   double refine_min_iou = 0.3;
   // Crops that follow the hand: a technician hand whose detector box overlaps (IoU >= refine_min_iou)
-  // the box of a hand estimated in the previous processed frame is cropped from that hand's
+  // the box of a hand estimated in the previous processed frame, and that hand's keypoint box
+  // (the same IoU), is cropped from that hand's
   // keypoints (their box and angle, as refine_crops), not from its own detector box: the crop
   // then stays put on a hand held still while the detector's box jumps between positions, at no
   // extra network cost (MediaPipe's hand tracking does the same). A frame the duty cycle skipped,
