@@ -29,6 +29,7 @@ class CachingCpuAllocator final : public c10::Allocator {
         free_.erase(it);
         cached_ -= static_cast<int64_t>(bytes);
         ++hits_;
+        live_[p] = bytes;  // a hit takes the lock once
       } else {
         ++misses_;
       }
@@ -40,8 +41,6 @@ class CachingCpuAllocator final : public c10::Allocator {
         Trim(0);  // the cache may hold what the system now lacks
         p = c10::alloc_cpu(bytes);
       }
-    }
-    {
       std::lock_guard<std::mutex> lock(mu_);
       live_[p] = bytes;
     }
