@@ -31,7 +31,7 @@ double RingRadiusPx(const HandKeypoints2d& kp, const Vec2d& centre) {
 
 // The training crops' box and angle (sim/twin.cc) from estimated keypoints: their bounding box
 // padded by a finger's radius (9 mm at the hand's depth: the median depth reading at the keypoints,
-// else 6 % of the box's side), clipped to the image; the wrist -> middle-MCP angle.
+// MedianDepthAt, else 6 % of the box's side), clipped to the image; the wrist -> middle-MCP angle.
 struct RefinedCrop {
   Box2d box;
   double angle_deg = 0;
@@ -39,19 +39,11 @@ struct RefinedCrop {
 RefinedCrop RefinedCropFromKeypoints(const HandKeypoints2d& kp, const Frame& frame,
                                      const std::optional<PinholeCamera>& camera) {
   RefinedCrop rc;
-  Box2d b = BoundingBox(std::vector<Vec2d>(kp.begin(), kp.end()));
+  const std::vector<Vec2d> pts(kp.begin(), kp.end());
+  const Box2d b = BoundingBox(pts);
   double pad = 0.06 * std::max(b.width(), b.height());
-  if (camera && frame.has_depth()) {
-    std::vector<int> z;
-    for (const Vec2d& p : kp) {
-      const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
-      if (x < 0 || y < 0 || x >= frame.depth.cols || y >= frame.depth.rows) continue;
-      if (const uint16_t d = frame.depth.at<uint16_t>(y, x); d > 0) z.push_back(d);
-    }
-    if (z.size() >= 5) {
-      std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-      pad = camera->fx * 9.0 / z[z.size() / 2];
-    }
+  if (camera) {
+    if (const std::optional<double> z = MedianDepthAt(frame.depth, pts, 0, 5)) pad = camera->fx * 9.0 / *z;
   }
   rc.box = Box2d{b.x0 - pad, b.y0 - pad, b.x1 + pad, b.y1 + pad}.ClippedTo(frame.color.cols, frame.color.rows);
   rc.angle_deg = HandAngleDeg(kp[kWrist], kp[kMiddleMcp]);
@@ -360,28 +352,34 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
 
   // 4-5. Landmarks, then pose + gesture, all hands in one batch each.
   hands::HandModelsTimings ht;
-  std::vector<hands::HandEstimate> est;
-  const bool all_tracked = std::all_of(order.begin(), order.end(), [&](int i) { return r.hands[i].crop_tracked; });
-  if (!I.o.refine_crops || all_tracked) {
-    GPOS_ASSIGN_OR_RETURN(est, I.hand_models->Run(crops, &ht));
-  } else {
-    // Landmarks on the detector's crops, then landmarks + pose + gesture on the refined ones.
-    hands::HandModelsTimings t1;
-    GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> first, I.hand_models->RunLandmarks(crops));
-    t1.landmarks_ms = Ms(t_crop, Clock::now());
-    for (size_t n = 0; n < order.size(); ++n) {
-      HandResult& h = r.hands[order[n]];
-      if (h.crop_tracked) continue;  // already cut from keypoints
-      const RefinedCrop rc = RefinedCropFromKeypoints(first[n].keypoints_frame_px, frame, I.camera);
-      if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
-      h.crop_box = rc.box;
-      h.crop_angle_deg = rc.angle_deg;
-      h.crop_refined = true;
-      crops[n] = hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S);
+  double refine_ms = 0;
+  if (I.o.refine_crops) {
+    // Landmarks on the crops from the detector's box (not on the ones already cut from keypoints),
+    // then those hands are cut again from their keypoints.
+    std::vector<size_t> untracked;
+    std::vector<hands::HandCropInput> first_crops;
+    for (size_t n = 0; n < order.size(); ++n)
+      if (!r.hands[order[n]].crop_tracked) {
+        untracked.push_back(n);
+        first_crops.push_back(crops[n]);
+      }
+    if (!first_crops.empty()) {
+      GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> first, I.hand_models->RunLandmarks(first_crops));
+      refine_ms = Ms(t_crop, Clock::now());
+      for (size_t m = 0; m < untracked.size(); ++m) {
+        const size_t n = untracked[m];
+        HandResult& h = r.hands[order[n]];
+        const RefinedCrop rc = RefinedCropFromKeypoints(first[m].keypoints_frame_px, frame, I.camera);
+        if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
+        h.crop_box = rc.box;
+        h.crop_angle_deg = rc.angle_deg;
+        h.crop_refined = true;
+        crops[n] = hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S);
+      }
     }
-    GPOS_ASSIGN_OR_RETURN(est, I.hand_models->Run(crops, &ht));
-    ht.landmarks_ms += t1.landmarks_ms;
   }
+  GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, I.hand_models->Run(crops, &ht));
+  ht.landmarks_ms += refine_ms;
   const auto t_models = Clock::now();
   if (I.o.track_crops && I.o.track) {  // frames that follow each other (not eval benchmark's)
     I.prev_crops.clear();

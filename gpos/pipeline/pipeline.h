@@ -61,15 +61,15 @@ struct PipelineOptions {
   // cropped again from its own keypoints, the way the training crops were made (the keypoints' box
   // padded by a finger's radius, the wrist -> middle-MCP angle; sim/twin.cc), and the hand models
   // run again on that crop. The detector's box is quantised by its stride (8 px at 640x480) and
-  // jumps between frames; the gesture score follows it. Costs one more landmark + pose pass per
-  // hand. A refined crop whose box overlaps the detector's by less than refine_min_iou (the
+  // jumps between frames; the gesture score follows it. Costs one more landmark pass per hand
+  // (pose and gesture still run once). A refined crop whose box overlaps the detector's by less than refine_min_iou (the
   // landmarks went astray) is not used.
   bool refine_crops = false;
   double refine_min_iou = 0.3;
   // Crops that follow the hand: a technician hand whose detector box overlaps (IoU >= refine_min_iou)
   // the box of a hand estimated in the previous processed frame, and that hand's keypoint box
-  // (the same IoU), is cropped from that hand's
-  // keypoints (their box and angle, as refine_crops), not from its own detector box: the crop
+  // (the same IoU), is cropped from that hand's keypoints (their box and angle, as refine_crops),
+  // not from its own detector box: the crop
   // then stays put on a hand held still while the detector's box jumps between positions, at no
   // extra network cost (MediaPipe's hand tracking does the same). A frame the duty cycle skipped,
   // Reset or no overlap: the detector's box (and refine_crops, if on). Only with track on.

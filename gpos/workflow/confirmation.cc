@@ -169,12 +169,18 @@ bool ConfirmationMachine::IsOk(const HandCandidate& h) const {
   return h.ok && std::isfinite(h.ok_score) && h.ok_score >= options_.ok_threshold;
 }
 
-std::string ConfirmationMachine::Ineligibility(const HandCandidate& h) const {
+std::string ConfirmationMachine::Ineligibility(const HandCandidate& h, bool* depth_dropout) const {
+  bool dropout_ignored;
+  bool& dropout = depth_dropout ? *depth_dropout : dropout_ignored;
+  dropout = true;
   if (!h.target_scanner_mm) return "no target";
+  dropout = false;
   if (!h.target_from_depth) return "plane fallback target";
   if (!h.target_scanner_mm->allFinite()) return "target not finite";
+  dropout = true;
   if (!(h.depth_valid_fraction >= options_.min_depth_valid_fraction)) return "depth invalid";
   if (!h.hand_height_mm || !std::isfinite(*h.hand_height_mm)) return "hand height unknown";
+  dropout = false;
   if (*h.hand_height_mm < options_.min_hand_height_mm) return "flat hand";
   return "";
 }
@@ -319,9 +325,9 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
     TryStart(d, obs, ok_hands, patient_ok);
     return;
   }
-  const std::string why = Ineligibility(*mine);
+  bool dropout = false;
+  const std::string why = Ineligibility(*mine, &dropout);
   if (!why.empty()) {
-    const bool dropout = why == "no target" || why == "depth invalid" || why == "hand height unknown";
     if (options_.depth_dropouts_are_gaps && dropout && obs.frame - last_ok_frame_ <= options_.max_gap_frames)
       return;  // no sample from this frame; the OK is still there
     CancelDwell(d, obs.t, why, HandEvidence(*mine, obs.frame));
@@ -339,7 +345,7 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
   }
   last_ok_frame_ = obs.frame;
   if (obs.t.us - dwell_since_.us >= hold_us_) {
-    const int64_t frames = obs.frame - samples_.front().frame + 1;
+    const int64_t frames = DwellFrames(obs);
     const double fraction = static_cast<double>(samples_.size()) / static_cast<double>(frames);
     if (fraction < options_.min_ok_fraction) {
       CancelDwell(d, obs.t, "withdrawn",
@@ -361,7 +367,7 @@ void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
   r.confirmed_at = obs.t;
   r.frame = obs.frame;
   r.samples = static_cast<int>(samples_.size());
-  r.dwell_frames = static_cast<int>(obs.frame - samples_.front().frame + 1);
+  r.dwell_frames = static_cast<int>(DwellFrames(obs));
   double min_score = 1.0;
   for (const Sample& s : samples_) min_score = std::min(min_score, s.ok_score);
   request_ = r;

@@ -235,7 +235,11 @@ class ConfirmationMachine {
   explicit ConfirmationMachine(const ConfirmationOptions& options);
 
   bool IsOk(const HandCandidate& h) const;
-  std::string Ineligibility(const HandCandidate& h) const;  // "" when eligible
+  // Frames of the dwell by frame id, its first sample to obs (dropped frames included).
+  int64_t DwellFrames(const WorkflowObservation& obs) const { return obs.frame - samples_.front().frame + 1; }
+  // "" when eligible; *depth_dropout (if given) says whether the reason is only a missing depth
+  // reading (no target, depth invalid, hand height unknown: depth_dropouts_are_gaps).
+  std::string Ineligibility(const HandCandidate& h, bool* depth_dropout = nullptr) const;
   void Emit(Decision& d, Timestamp t, const std::string& kind, const std::string& reason,
             Json evidence = Json::object());
   Decision Finish(Decision d);
