@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "apps/gpos/commands.h"
+#include "apps/gpos/pipeline_flags.h"
 #include "gpos/core/json.h"
 #include "gpos/eval/stats.h"
 #include "gpos/stages/detector/hand_detector.h"
@@ -243,7 +244,7 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
               {"frames_timed", latency.size()},
               {"distinct_frames", frames.size()},
               {"threads", po.threads},
-              {"refine_crops", po.refine_crops},
+              {"hand_path", HandPathOptionsJson(po, true)},
               {"backend", pipe->Describe()["backend"]},
               {"hardware_threads", std::thread::hardware_concurrency()}};
   std::cout << out.dump(2) << "\n";
@@ -288,10 +289,7 @@ void AddBenchCommand(CLI::App& app) {
   pc->add_option("--models", b.p.models_dir, "folder with manifest.json and the models")->capture_default_str();
   pc->add_option("--backend", b.p.backend, "opencv | torch")->capture_default_str();
   pc->add_option("--threads", b.p.threads, "backend threads per network")->capture_default_str();
-  pc->add_flag("--refine-crops,!--no-refine-crops", b.p.refine_crops,
-               "crop each hand again from its landmarks and rerun the hand models (pipeline.h)")->capture_default_str();
-  pc->add_flag("--track-crops,!--no-track-crops", b.p.track_crops,
-                "crop a hand seen in the previous frame from its keypoints there (pipeline.h)")->capture_default_str();
+  AddHandPathFlags(pc, &b.p, /*with_tracking=*/true);
   pc->add_flag("--quiet", b.quiet, "no progress bar");
   pc->footer(
       "Frames come from the digital twin; rendering is not timed. Latency is one Process call (a\n"

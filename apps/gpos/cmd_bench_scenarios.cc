@@ -29,6 +29,7 @@
 #include <sstream>
 
 #include "apps/gpos/commands.h"
+#include "apps/gpos/pipeline_flags.h"
 #include "apps/gpos/run_loop.h"
 #include "gpos/core/progress.h"
 #include "gpos/eval/stats.h"
@@ -48,7 +49,7 @@ struct ScenarioBenchArgs {
   uint64_t seed = 1;
   std::string json, out = "runs/bench_scenarios", models = "models", enable = "hold";
   int threads = 2;
-  std::optional<bool> refine_crops, track_crops;  // unset: the pipeline's default
+  pipeline::PipelineOptions hand_path;  // the hand-path options (pipeline_flags.h)
 };
 
 // A quiet run on the simulated table that keeps only the audit log and the summary.
@@ -141,8 +142,10 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     ra.source = spec;
     ForBenchRun(&ra, a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(seed), a.models,
                 a.threads, "gpos bench scenarios");
-    if (a.refine_crops) ra.p.refine_crops = *a.refine_crops;
-    if (a.track_crops) ra.p.track_crops = *a.track_crops;
+    ra.p.refine_crops = a.hand_path.refine_crops;
+    ra.p.track_crops = a.hand_path.track_crops;
+    ra.p.continue_threshold = a.hand_path.continue_threshold;
+    ra.p.dedup_min_iou = a.hand_path.dedup_min_iou;
     StatusOr<Json> ran = RunPipelineOnSource(ra);
     if (!ran.ok()) {
       // Kept, and the batch goes on: the runs already done are not lost; the command fails at the end.
@@ -235,8 +238,7 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
               {"overtravel_max_mm", pick(overtravel, "max")},
               {"error_mm", Percentiles(errors)},
               {"enable", a.enable},
-              {"refine_crops", a.refine_crops ? Json(*a.refine_crops) : Json("default")},
-              {"track_crops", a.track_crops ? Json(*a.track_crops) : Json("default")},
+              {"hand_path", HandPathOptionsJson(a.hand_path, true)},
               {"seed", a.seed},
               {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
               {"per_scenario", per},
@@ -449,10 +451,7 @@ void AddBenchScenariosCommand(CLI::App* bench) {
   cmd->add_option("--out", a.out, "per-run audit logs and summaries")->capture_default_str();
   cmd->add_option("--models", a.models, "folder with manifest.json and the models")->capture_default_str();
   cmd->add_option("--threads", a.threads, "backend threads per network")->capture_default_str();
-  cmd->add_flag("--refine-crops,!--no-refine-crops", a.refine_crops,
-                "crop each hand again from its landmarks (default: the pipeline's, pipeline.h)");
-  cmd->add_flag("--track-crops,!--no-track-crops", a.track_crops,
-                "crop a hand seen in the previous frame from its keypoints there (default: the pipeline's)");
+  AddHandPathFlags(cmd, &a.hand_path, /*with_tracking=*/true);
   cmd->footer(
       "A positive run renders ~25-40 s of scenario (the hold-to-run motion): ~2-3 min each on 2 cores.\n"
       "Example:\n  gpos bench scenarios --positive 4 --negative 6 --seed 1 --json runs/bench_scenarios.json");

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "apps/gpos/commands.h"
+#include "apps/gpos/pipeline_flags.h"
 #include "gpos/core/json.h"
 #include "gpos/core/progress.h"
 #include "gpos/data/twin.h"
@@ -202,8 +203,7 @@ void AddEvalCommand(CLI::App& app) {
   bc->add_option("--ok-threshold", b.e.pipeline.ok_threshold,
                  "OK score threshold T for TP / TN (0: the models' operating point, manifest.json)")->capture_default_str();
   bc->add_option("--detector-threshold", b.e.pipeline.detector_threshold, "detection score threshold")->capture_default_str();
-  bc->add_flag("--refine-crops,!--no-refine-crops", b.e.pipeline.refine_crops,
-               "crop each hand again from its landmarks and rerun the hand models (pipeline.h)")->capture_default_str();
+  AddHandPathFlags(bc, &b.e.pipeline, /*with_tracking=*/false);  // each frame on its own
   bc->add_option("--limit", b.e.limit, "evaluate only the first N frames (-1: all)")->capture_default_str();
   bc->add_option("--results", b.e.results, "write every frame's result here (JSON lines)")->capture_default_str();
   bc->add_option("--draw-dir", b.e.draw_dir, "write annotated frames here (truth ring centre magenta)")->capture_default_str();

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "apps/gpos/commands.h"
+#include "apps/gpos/pipeline_flags.h"
 #include "apps/gpos/motion_link.h"
 #include "apps/gpos/run_loop.h"
 
@@ -23,10 +24,7 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--models", a.p.models_dir, "folder with manifest.json and the models")->capture_default_str();
   cmd->add_option("--backend", a.p.backend, "opencv (ONNX files) | torch (checkpoints)")->capture_default_str();
   cmd->add_option("--threads", a.p.threads, "backend threads per network")->capture_default_str();
-  cmd->add_flag("--refine-crops,!--no-refine-crops", a.p.refine_crops,
-                "crop each hand again from its landmarks and rerun the hand models (pipeline.h)")->capture_default_str();
-  cmd->add_flag("--track-crops,!--no-track-crops", a.p.track_crops,
-                "crop a hand seen in the previous frame from its keypoints there (pipeline.h)")->capture_default_str();
+  AddHandPathFlags(cmd, &a.p, /*with_tracking=*/true);
   cmd->add_option("--ok-threshold", a.p.ok_threshold, "OK score threshold (0: the models' operating point, manifest.json)")->capture_default_str();
   cmd->add_option("--print-hz", a.print_hz, "result lines per second at most (0: every frame)")->capture_default_str();
   cmd->add_option("--limit", a.limit, "stop after N frames (-1: the whole source)")->capture_default_str();

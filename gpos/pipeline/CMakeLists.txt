@@ -16,3 +16,4 @@ gpos_add_test(gpos_pipeline_tracker_test SRCS tracker_test.cc DEPS gpos_pipeline
 gpos_add_test(gpos_pipeline_latest_frame_test SRCS latest_frame_test.cc DEPS gpos_pipeline LABELS unit)
 gpos_add_test(gpos_pipeline_model_set_test SRCS model_set_test.cc DEPS gpos_pipeline LABELS unit)
 gpos_add_test(gpos_pipeline_bore_zone_test SRCS bore_zone_test.cc DEPS gpos_pipeline LABELS unit)
+gpos_add_test(gpos_pipeline_hand_path_rules_test SRCS hand_path_rules_test.cc DEPS gpos_pipeline LABELS unit)

@@ -52,6 +52,55 @@ RefinedCrop RefinedCropFromKeypoints(const HandKeypoints2d& kp, const Frame& fra
 
 }  // namespace
 
+void KeepContinuingWeakHands(const std::vector<Track>& tracks, const PipelineOptions& o,
+                             std::vector<detector::Detection>* dets) {
+  std::vector<detector::Detection>& d = *dets;
+  std::vector<bool> keep(d.size(), true);
+  std::vector<int> weak;
+  for (size_t i = 0; i < d.size(); ++i)
+    if (d[i].weak) {
+      keep[i] = false;
+      if (d[i].category == 1 && !d[i].is_patient) weak.push_back(static_cast<int>(i));
+    }
+  for (const Track& t : tracks) {
+    if (t.is_patient || t.hits < o.tracker.established_hits || t.consecutive_misses > o.continue_max_missed)
+      continue;
+    bool served = false;  // a hand above the threshold is there: the tracker gives it that one
+    for (const detector::Detection& s : d)
+      if (s.category == 1 && !s.weak && IoU(s.box, t.box) >= o.continue_min_iou) served = true;
+    if (served) continue;
+    int best = -1;  // detections are best first: the first that fits is the best
+    for (int i : weak)
+      if (!keep[i] && IoU(d[i].box, t.box) >= o.continue_min_iou) {
+        best = i;
+        break;
+      }
+    if (best >= 0) keep[best] = true;
+  }
+  // Erase the others; body_index (hand -> body) follows the bodies' new places.
+  std::vector<int> new_index(d.size(), -1);
+  std::vector<detector::Detection> out;
+  for (size_t i = 0; i < d.size(); ++i)
+    if (keep[i]) {
+      new_index[i] = static_cast<int>(out.size());
+      out.push_back(d[i]);
+    }
+  for (detector::Detection& x : out)
+    if (x.body_index >= 0) x.body_index = new_index[x.body_index];
+  d = std::move(out);
+}
+
+std::vector<bool> DuplicateHands(const std::vector<HandKeypoints2d>& best_first, double min_iou) {
+  std::vector<bool> dup(best_first.size(), false);
+  std::vector<Box2d> kept;
+  for (size_t n = 0; n < best_first.size(); ++n) {
+    const Box2d b = BoundingBox(std::vector<Vec2d>(best_first[n].begin(), best_first[n].end()));
+    for (const Box2d& k : kept) dup[n] = dup[n] || IoU(b, k) >= min_iou;
+    if (!dup[n]) kept.push_back(b);
+  }
+  return dup;
+}
+
 Status PipelineOptions::Validate() const {
   if (threads < 0)
     return InvalidArgumentError("pipeline: threads must be >= 0, got " + std::to_string(threads));
@@ -66,6 +115,19 @@ Status PipelineOptions::Validate() const {
   if (max_hands < 1)
     return InvalidArgumentError("pipeline: max hands must be >= 1, got " +
                                 std::to_string(max_hands));
+  if (!(continue_threshold == 0 || (continue_threshold > 0 && continue_threshold < detector_threshold)))
+    return InvalidArgumentError("pipeline: continue threshold must be 0 (off) or in (0, detector threshold = " +
+                                std::to_string(detector_threshold) + "), got " +
+                                std::to_string(continue_threshold));
+  if (!(continue_min_iou > 0 && continue_min_iou < 1))
+    return InvalidArgumentError("pipeline: continue min IoU must be in (0, 1), got " +
+                                std::to_string(continue_min_iou));
+  if (continue_max_missed < 0)
+    return InvalidArgumentError("pipeline: continue max missed must be >= 0, got " +
+                                std::to_string(continue_max_missed));
+  if (!(dedup_min_iou >= 0 && dedup_min_iou < 1))
+    return InvalidArgumentError("pipeline: dedup min IoU must be in [0, 1) (0: off), got " +
+                                std::to_string(dedup_min_iou));
   if (!(refine_min_iou >= 0 && refine_min_iou < 1))
     return InvalidArgumentError("pipeline: refine min IoU must be in [0, 1), got " + std::to_string(refine_min_iou));
   GPOS_RETURN_IF_ERROR(depth.Validate().WithContext("pipeline: depth reading"));
@@ -87,6 +149,7 @@ Json FrameResult::ToJson() const {
            {"patient", h.det.is_patient},
            {"technician", h.technician},
            {"estimated", h.estimated}};
+    if (h.det.weak) j["weak"] = true;  // under the detector threshold, continuing its track
     if (h.estimated) {
       j["crop_refined"] = h.crop_refined;
       j["crop_tracked"] = h.crop_tracked;
@@ -137,6 +200,7 @@ Json FrameResult::ToJson() const {
               {"n_detections", detections.size()},
               {"n_technician", n_technician},
               {"n_patient", n_patient},
+              {"duplicate_hands", duplicate_hands},
               {"best_hand", best_hand},
               {"max_ok_score", max_ok_score},
               {"hands", hands_json},
@@ -231,6 +295,7 @@ StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const PipelineOptions& o) {
   d.model_path = I.models.detector.path;
   d.expected_sha256 = I.models.detector.sha256;
   d.score_threshold = o.detector_threshold;
+  if (o.track) d.weak_hand_threshold = o.continue_threshold;  // weak hands only continue tracks
   d.backend = o.backend;
   d.threads = o.threads;
   GPOS_ASSIGN_OR_RETURN(I.detector, detector::HandDetector::Create(d));
@@ -268,7 +333,9 @@ Json Pipeline::Describe() const {
   const Impl& I = *impl_;
   return Json{{"models", I.models.ToJson()},      {"backend", I.detector->backend()},
               {"threads", I.o.threads},           {"detector_threshold", I.o.detector_threshold},
-              {"ok_threshold", I.o.ok_threshold}, {"tracking", I.o.track}};
+              {"ok_threshold", I.o.ok_threshold}, {"tracking", I.o.track},
+              {"continue_threshold", I.o.track ? I.o.continue_threshold : 0.f},
+              {"dedup_min_iou", I.o.dedup_min_iou}};
 }
 
 FrameResult Pipeline::Skip(const Frame& frame) {
@@ -302,6 +369,8 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
   GPOS_ASSIGN_OR_RETURN(r.detections, I.detector->Process(frame.color));
   const auto t_det = Clock::now();
   r.stage_ms["detect"] = Ms(t_start, t_det);
+  if (I.o.track && I.o.continue_threshold > 0)
+    KeepContinuingWeakHands(I.tracker->tracks(), I.o, &r.detections);
 
   for (const detector::Detection& d : r.detections) {
     if (d.category != 1) continue;
@@ -381,9 +450,18 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
   GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, I.hand_models->Run(crops, &ht));
   ht.landmarks_ms += refine_ms;
   const auto t_models = Clock::now();
+  // One hand, one result (dedup_min_iou): `order` is best first, so the better-scored one stays.
+  std::vector<bool> duplicate(r.hands.size(), false);
+  if (I.o.dedup_min_iou > 0) {
+    std::vector<HandKeypoints2d> kps;
+    for (const hands::HandEstimate& e : est) kps.push_back(e.keypoints_frame_px);
+    const std::vector<bool> dup = DuplicateHands(kps, I.o.dedup_min_iou);
+    for (size_t n = 0; n < order.size(); ++n) duplicate[order[n]] = dup[n];
+  }
   if (I.o.track_crops && I.o.track) {  // frames that follow each other (not eval benchmark's)
     I.prev_crops.clear();
     for (size_t n = 0; n < order.size(); ++n) {
+      if (duplicate[order[n]]) continue;
       const RefinedCrop rc = RefinedCropFromKeypoints(est[n].keypoints_frame_px, frame, I.camera);
       if (rc.box.area() > 0 && IoU(rc.box, r.hands[order[n]].det.box) >= I.o.refine_min_iou)
         I.prev_crops.push_back({r.hands[order[n]].det.box, rc});
@@ -403,10 +481,17 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     h.ring_radius_px = RingRadiusPx(h.est.keypoints_frame_px, h.ring_px);
     I.Localize(frame, &h);
   }
+  if (std::find(duplicate.begin(), duplicate.end(), true) != duplicate.end()) {
+    std::vector<HandResult> kept;
+    for (size_t i = 0; i < r.hands.size(); ++i)
+      if (!duplicate[i]) kept.push_back(std::move(r.hands[i]));
+      else r.n_technician -= 1, r.duplicate_hands += 1;
+    r.hands = std::move(kept);
+  }
   // best_hand: the technician hand with the highest OK score, OK or not (the image-level score).
-  for (int i : order)
-    if (r.best_hand < 0 || r.hands[i].est.ok_prob > r.max_ok_score) {
-      r.best_hand = i;
+  for (size_t i = 0; i < r.hands.size(); ++i)
+    if (r.hands[i].estimated && (r.best_hand < 0 || r.hands[i].est.ok_prob > r.max_ok_score)) {
+      r.best_hand = static_cast<int>(i);
       r.max_ok_score = r.hands[i].est.ok_prob;
     }
   const auto t_loc = Clock::now();

@@ -89,6 +89,26 @@ struct PipelineOptions {
   // target_source = "plane_fallback" and is never a confirmed target (SAFETY.md rule 8).
   std::optional<double> fallback_plane_y_mm;
   bool track = true;  // hand tracks and smoothing across frames (off: each frame on its own)
+  // Track continuation (ByteTrack's second association, Zhang et al., ECCV 2022): a technician
+  // hand the detector scores in [continue_threshold, detector_threshold) is kept when it continues
+  // an established technician track (tracker.established_hits matches, seen within the last
+  // continue_max_missed frames) that no hand above detector_threshold overlaps: its box overlaps
+  // that track's last box by IoU >= continue_min_iou; each track takes at most one (the best).
+  // Every other weak hand is dropped, so a weak box never starts a track, never is a patient's
+  // hand and never is seen without tracking. A hand held still over a scene that moves under it
+  // (the table in a hold-to-run motion) keeps its track and its hold-to-run enable while the
+  // detector's score sags under the threshold; the hand models still decide OK or not. 0 = off.
+  float continue_threshold = 0.f;
+  // One hand, one result: two technician hands whose landmarks' bounding boxes overlap by IoU >=
+  // dedup_min_iou are one hand seen twice (the detector's boxes on a hand held still jump between
+  // two positions overlapping by IoU 0.2-0.45, both above NMS's reach, while the landmarks of both
+  // crops land on the same fingers: IoU 0.6-0.9 on the twin); the one the detector scores higher
+  // is kept. Without it the second box starts a second track on the same hand, which can take the
+  // hand's id (and with it the confirmation or the hold-to-run enable) or, showing the OK too, look
+  // like a second operator. 0 = off.
+  double dedup_min_iou = 0;
+  double continue_min_iou = 0.3;
+  int continue_max_missed = 2;
   TrackerOptions tracker;
   Status Validate() const;
 };
@@ -127,11 +147,23 @@ struct FrameResult {
   int best_hand = -1;       // index in hands of the technician hand with the highest OK score
   double max_ok_score = 0;  // that score (the paper's image-level score); 0 without one
   int n_technician = 0, n_patient = 0;
+  int duplicate_hands = 0;  // technician hands dropped as a second view of another (dedup_min_iou)
   // Milliseconds per stage: detect, crop, landmarks, pose, localize (depth + geometry), track; and
   // total (the whole Process call).
   std::map<std::string, double> stage_ms;
   Json ToJson() const;
 };
+
+// Track continuation (PipelineOptions::continue_threshold): keeps, of the weak hands in `dets`
+// (Detection::weak), those that continue one of `tracks` (the tracker's tracks before this frame)
+// and erases the rest, every body_index mapped to its body's new place.
+void KeepContinuingWeakHands(const std::vector<Track>& tracks, const PipelineOptions& options,
+                             std::vector<detector::Detection>* dets);
+
+// One hand, one result (PipelineOptions::dedup_min_iou): of hands given best first by their
+// keypoints in frame px, true for each whose keypoints' bounding box overlaps that of a better
+// hand kept before it by IoU >= min_iou.
+std::vector<bool> DuplicateHands(const std::vector<HandKeypoints2d>& best_first, double min_iou);
 
 class Pipeline {
  public:

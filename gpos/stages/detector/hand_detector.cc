@@ -1,6 +1,8 @@
 // gpos/stages/detector/hand_detector.cc: the detector stage over LibTorch (see the header).
 #include "gpos/stages/detector/hand_detector.h"
 
+#include <algorithm>
+
 #include <cstring>
 #include <functional>
 #include <opencv2/dnn.hpp>
@@ -42,6 +44,10 @@ Status HandDetectorOptions::Validate() const {
   if (!(score_threshold >= 0 && score_threshold <= 1))
     return InvalidArgumentError("hand detector: score_threshold must be in [0, 1], got " +
                                 std::to_string(score_threshold));
+  if (!(weak_hand_threshold >= 0 && weak_hand_threshold <= score_threshold))
+    return InvalidArgumentError("hand detector: weak_hand_threshold must be in [0, score_threshold = " +
+                                std::to_string(score_threshold) + "], got " +
+                                std::to_string(weak_hand_threshold));
   if (!(nms_iou > 0 && nms_iou <= 1))
     return InvalidArgumentError("hand detector: nms_iou must be in (0, 1], got " + std::to_string(nms_iou));
   if (max_detections <= 0) return InvalidArgumentError("hand detector: max_detections must be > 0");
@@ -216,11 +222,21 @@ StatusOr<std::vector<float>> HandDetector::RawOutput(const cv::Mat& bgr) {
 
 std::vector<Detection> HandDetector::DecodeRaw(const float* raw, int image_width, int image_height) const {
   const DetectorCodecOptions& c = impl_->codec_options;
+  const HandDetectorOptions& o = impl_->options;
+  const bool with_weak = o.weak_hand_threshold > 0 && o.weak_hand_threshold < o.score_threshold;
   std::vector<RawDetection> peaks =
-      impl_->codec->Decode(raw, impl_->options.score_threshold, impl_->options.max_detections * 2);
-  return FinishDetections(peaks, static_cast<double>(image_width) / c.input_width_px,
-                          static_cast<double>(image_height) / c.input_height_px, impl_->options.nms_iou,
-                          impl_->options.max_detections);
+      impl_->codec->Decode(raw, with_weak ? o.weak_hand_threshold : o.score_threshold, o.max_detections * 2);
+  if (with_weak)  // bodies and the bed below the threshold are not reported
+    peaks.erase(std::remove_if(peaks.begin(), peaks.end(),
+                               [&](const RawDetection& r) {
+                                 return r.class_index + 1 != 1 && r.score < o.score_threshold;
+                               }),
+                peaks.end());
+  std::vector<Detection> dets =
+      FinishDetections(peaks, static_cast<double>(image_width) / c.input_width_px,
+                       static_cast<double>(image_height) / c.input_height_px, o.nms_iou, o.max_detections);
+  for (Detection& d : dets) d.weak = d.category == 1 && d.score < o.score_threshold;
+  return dets;
 }
 
 }  // namespace gpos::detector

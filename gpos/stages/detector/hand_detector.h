@@ -39,6 +39,11 @@ struct HandDetectorOptions {
   std::string expected_sha256;  // "" = do not check
   float score_threshold = 0.3f;  // peak score to report a detection, [0, 1]
   double nms_iou = 0.5;          // per-class NMS IoU threshold
+  // Weak hands: hand peaks scoring in [weak_hand_threshold, score_threshold) are reported too,
+  // flagged Detection::weak, for the pipeline's track continuation (pipeline.h); bodies and the bed
+  // still need score_threshold. The other detections are the same as without them (NMS keeps the
+  // best box first; a weak box only ever suppresses weaker ones). 0 = off.
+  float weak_hand_threshold = 0;
   int max_detections = 100;
   std::string backend = "auto";  // auto (by extension: .onnx -> opencv, else torch) | opencv | torch
   int threads = 1;               // intra-op threads of the backend; 0 = leave as is

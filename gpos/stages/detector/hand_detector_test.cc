@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <fstream>
 #include <onnx/onnx_pb.h>
 
@@ -90,6 +92,61 @@ TEST(HandDetectorTest, OnnxOnOpenCvMatchesLibTorch) {
       EXPECT_EQ(d[k].body_index, da[k].body_index);
     }
   }
+}
+
+TEST(HandDetectorTest, WeakHandsAreAddedAndFlaggedLeavingTheOtherDetectionsAsTheyWere) {
+  ::gpos::testing::TempDir dir;
+  HandDetectorOptions plain;
+  plain.model_path = MakeCheckpoint(dir.str());
+  plain.max_detections = 2000;  // every peak of the random net (most are bodies)
+  const cv::Mat img = TestImage();
+  HandDetectorOptions probe = plain;
+  probe.score_threshold = 0.01f;
+  GPOS_ASSERT_OK_AND_ASSIGN(auto probe_det, HandDetector::Create(probe));
+  GPOS_ASSERT_OK_AND_ASSIGN(std::vector<Detection> all, probe_det->Process(img));
+  // The random net scores its hands 0.607-0.609 and its bodies 0.620-0.671: the threshold at the
+  // bodies' median and the weak one at the hands' median put half the hands and half the bodies
+  // between the two (the bodies there must stay out).
+  std::vector<float> hand_scores, body_scores;
+  for (const Detection& d : all) (d.category == 1 ? hand_scores : body_scores).push_back(d.score);
+  ASSERT_GE(hand_scores.size(), 4u);
+  ASSERT_GE(body_scores.size(), 4u);
+  std::sort(hand_scores.begin(), hand_scores.end());
+  std::sort(body_scores.begin(), body_scores.end());
+  plain.score_threshold = body_scores[body_scores.size() / 2];
+  HandDetectorOptions weak = plain;
+  weak.weak_hand_threshold = hand_scores[hand_scores.size() / 2];
+  ASSERT_LT(weak.weak_hand_threshold, body_scores[0]);
+  GPOS_ASSERT_OK_AND_ASSIGN(auto a, HandDetector::Create(plain));
+  GPOS_ASSERT_OK_AND_ASSIGN(auto b, HandDetector::Create(weak));
+  GPOS_ASSERT_OK_AND_ASSIGN(std::vector<Detection> da, a->Process(img));
+  GPOS_ASSERT_OK_AND_ASSIGN(std::vector<Detection> db, b->Process(img));
+  std::vector<Detection> strong;
+  int n_weak = 0;
+  for (const Detection& d : db) {
+    if (!d.weak) {
+      strong.push_back(d);
+      continue;
+    }
+    ++n_weak;
+    EXPECT_EQ(d.category, 1) << "only hands are weak";
+    EXPECT_LT(d.score, plain.score_threshold);
+    EXPECT_GE(d.score, weak.weak_hand_threshold);
+  }
+  EXPECT_GT(n_weak, 0);
+  ASSERT_EQ(strong.size(), da.size());
+  for (size_t k = 0; k < da.size(); ++k) {
+    EXPECT_FALSE(da[k].weak);
+    EXPECT_EQ(strong[k].category, da[k].category);
+    EXPECT_EQ(strong[k].score, da[k].score);
+    EXPECT_EQ(strong[k].box.x0, da[k].box.x0);
+    EXPECT_EQ(strong[k].is_patient, da[k].is_patient);
+  }
+  for (const Detection& d : db)
+    if (d.category != 1) EXPECT_GE(d.score, plain.score_threshold) << "bodies and the bed keep the threshold";
+  weak.weak_hand_threshold = plain.score_threshold + 0.1f;
+  EXPECT_THAT(HandDetector::Create(weak).status(),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("weak_hand_threshold")));
 }
 
 TEST(HandDetectorTest, ExportedGraphPassesTheCheckerAndCarriesTheMeta) {

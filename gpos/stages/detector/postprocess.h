@@ -22,6 +22,9 @@ struct Detection {
   Vec2d assoc_px = Vec2d::Zero();  // hands: body centre - hand centre, image px
   int body_index = -1;  // hands: index of the attached body in the same vector, -1 none
   bool is_patient = false;  // hands and bodies: on the bed by the patient rule
+  // Hands: the score is under the detector's score_threshold, at or above its weak_hand_threshold
+  // (HandDetectorOptions): kept only for the pipeline to continue an established track.
+  bool weak = false;
 };
 
 // Greedy NMS: repeatedly keep the best remaining box and drop those with IoU > iou_threshold

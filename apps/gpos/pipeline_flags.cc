@@ -1,0 +1,31 @@
+#include "apps/gpos/pipeline_flags.h"
+
+namespace gpos::cli {
+
+void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tracking) {
+  cmd->add_flag("--refine-crops,!--no-refine-crops", p->refine_crops,
+                "crop each hand again from its landmarks and rerun the hand models (pipeline.h)")
+      ->capture_default_str();
+  cmd->add_option("--dedup-iou", p->dedup_min_iou,
+                  "two technician hands whose landmark boxes overlap by this IoU are one hand (0: off; pipeline.h)")
+      ->capture_default_str();
+  if (!with_tracking) return;
+  cmd->add_flag("--track-crops,!--no-track-crops", p->track_crops,
+                "crop a hand seen in the previous frame from its keypoints there (pipeline.h)")
+      ->capture_default_str();
+  cmd->add_option("--continue-threshold", p->continue_threshold,
+                  "a technician hand the detector scores this much (under its threshold) still continues an "
+                  "established track (0: off; pipeline.h)")
+      ->capture_default_str();
+}
+
+Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking) {
+  Json j{{"refine_crops", p.refine_crops}, {"dedup_min_iou", p.dedup_min_iou}};
+  if (with_tracking) {
+    j["track_crops"] = p.track_crops;
+    j["continue_threshold"] = p.continue_threshold;
+  }
+  return j;
+}
+
+}  // namespace gpos::cli
