@@ -177,7 +177,12 @@ TEST_F(PipelineIntegrationTest, CropsFromKeypointsRefineAndFollowTheHand) {
     po.models_dir = ModelsDir();
     po.refine_crops = mode == 0;
     po.track_crops = mode == 1;
+    if (mode == 1) {  // with one hand, one result and track continuation: their invariants below
+      po.dedup_min_iou = 0.5;
+      po.continue_threshold = 0.15f;
+    }
     GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+    std::map<int64_t, int> hits;  // per track id, frames seen before this one
     GPOS_ASSERT_OK(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
     int processed = 0, ok_frames = 0, tracked = 0, refined = 0;
     while (true) {
@@ -205,6 +210,19 @@ TEST_F(PipelineIntegrationTest, CropsFromKeypointsRefineAndFollowTheHand) {
         tracked += h.crop_tracked;
         refined += h.crop_refined;
       }
+      std::vector<HandKeypoints2d> kps;
+      for (const HandResult& h : r.hands) {
+        if (h.det.weak) {  // only ever continuing an established technician track
+          EXPECT_EQ(mode, 1);
+          EXPECT_TRUE(h.technician);
+          EXPECT_GE(hits[h.track_id], po.tracker.established_hits) << "frame " << f->id;
+        }
+        if (h.estimated) kps.push_back(h.est.keypoints_frame_px);
+      }
+      if (mode == 1) {
+        for (bool dup : DuplicateHands(kps, po.dedup_min_iou)) EXPECT_FALSE(dup) << "frame " << f->id;
+      }
+      for (const HandResult& h : r.hands) ++hits[h.track_id];
       ok_frames += r.best_hand >= 0 && r.hands[r.best_hand].ok;
       if (++processed == 26) break;
     }
