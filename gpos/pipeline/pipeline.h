@@ -105,8 +105,9 @@ struct PipelineOptions {
   // crops land on the same fingers: IoU 0.6-0.9 on the twin); the one the detector scores higher
   // is kept. Without it the second box starts a second track on the same hand, which can take the
   // hand's id (and with it the confirmation or the hold-to-run enable) or, showing the OK too, look
-  // like a second operator. 0 = off.
-  double dedup_min_iou = 0;
+  // like a second operator. 0 = off. On by default (0.5, MediaPipe's value for the same rule):
+  // on the held-out benchmarks it changed one frame of 500 (docs/pipeline.md).
+  double dedup_min_iou = 0.5;
   double continue_min_iou = 0.3;
   int continue_max_missed = 2;
   TrackerOptions tracker;
