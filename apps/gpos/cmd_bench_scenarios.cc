@@ -78,6 +78,8 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
   if (!e.ok()) return e.status();
   if (a.positive < 0 || a.negative < 0 || a.probes < 0)
     return InvalidArgumentError("bench scenarios: --positive, --negative and --stop-probes must be >= 0");
+  // The hand-path options, checked before the first scene is rendered (not once per run).
+  GPOS_RETURN_IF_ERROR(a.hand_path.Validate().WithContext("bench scenarios"));
   std::vector<std::string> pos, neg;
   for (const sim::ScenarioInfo& s : sim::ScenarioCatalog()) {
     if (s.expected_outcome == "stop") continue;  // a stop case (bore_reach): gpos bench faults

@@ -109,6 +109,15 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   r = Gpos("bench pipeline --hands 9");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("--hands"));
+  // The hand-path options (pipeline_flags.h) are checked where they are used, before any work.
+  r = Gpos("run --source sim:ok_hold --continue-threshold 0.5 --limit 1 --quiet");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("continue threshold"));
+  r = Gpos("bench scenarios --positive 1 --negative 0 --stop-probes 0 --dedup-iou 1.5 --out " +
+           ::testing::TempDir() + "/bench_bad");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("dedup min IoU"));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("runs failed")));  // refused up front
 }
 
 TEST(CliTest, Version) {
