@@ -524,6 +524,12 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
         since = Timestamp::FromSeconds(a.operator_stop_at_s);
       std::string why = d.reason;
       if (cause == control::GateStopCause::kCameraUnhealthy && !camera_why.empty()) why += ": " + camera_why;
+      if (cause == control::GateStopCause::kEnableLost)  // the workflow's evidence says why
+        for (const workflow::WorkflowEvent& e : d.events)
+          if (e.reason == "enable lost" && e.evidence.contains("why")) {
+            why += ": " + e.evidence["why"].get<std::string>();
+            break;
+          }
       send_stop(now, cause, why, since);
     }
   };

@@ -475,16 +475,24 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
     case State::kMoving:
       if (options_.enable == EnableMode::kHold) {
         bool seen = false;
-        for (const HandCandidate& h : obs.hands)
+        const HandCandidate* track_hand = nullptr;  // the confirming track in this frame, if there
+        for (const HandCandidate& h : obs.hands) {
+          if (h.track_id == request_->track_id) track_hand = &h;
           seen = seen || (h.track_id == request_->track_id && h.technician &&
                           h.ok_score >= options_.enable_ok_threshold);
+        }
         if (seen) {
           last_enable_frame_ = obs.frame;
           last_enable_t_ = obs.t;
         } else if (obs.t.us - last_enable_t_.us > std::llround(options_.enable_max_gap_s * 1e6)) {
+          // Why, for the audit log: the track gone (not detected, or a new id) or its OK too low.
+          const char* why = !track_hand               ? "confirming track not in the frame"
+                            : !track_hand->technician ? "confirming track marked the patient's"
+                                                      : "OK score under the enable threshold";
           StopRequest(d, obs.t, State::kCancelled, "enable lost",
                       Json{{"frame", obs.frame}, {"last_enable_frame", last_enable_frame_},
-                           {"gap_s", SecondsBetween(last_enable_t_, obs.t)}});
+                           {"gap_s", SecondsBetween(last_enable_t_, obs.t)}, {"why", why},
+                           {"track_ok_score", track_hand ? Json(track_hand->ok_score) : Json(nullptr)}});
           break;
         }
       }

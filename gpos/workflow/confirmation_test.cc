@@ -663,7 +663,17 @@ TEST(ConfirmationTest, HoldModeEnableLostStopsAfterMoreThanEnableMaxGap) {
   dr.HoldUntilStart();
   dr.m.MotionStarted(dr.now());
   for (int k = 0; k < 3; ++k) dr.Frame({Tech(kTrack + 1)});
-  EXPECT_EQ(dr.Frame({Tech(kTrack + 1)}).reason, "enable lost");
+  const Decision lost = dr.Frame({Tech(kTrack + 1)});
+  EXPECT_EQ(lost.reason, "enable lost");
+  // The audit log says why: here the confirming track is not in the frame at all.
+  bool found = false;
+  for (const WorkflowEvent& e : lost.events)
+    if (e.reason == "enable lost" && e.evidence.contains("why")) {
+      found = true;
+      EXPECT_EQ(e.evidence["why"], "confirming track not in the frame");
+      EXPECT_TRUE(e.evidence["track_ok_score"].is_null());
+    }
+  EXPECT_TRUE(found);
 }
 
 TEST(ConfirmationTest, HoldModeEnableHasHysteresis) {
@@ -680,7 +690,16 @@ TEST(ConfirmationTest, HoldModeEnableHasHysteresis) {
   EXPECT_EQ(dr.m.state(), State::kMoving);
   weak.ok_score = 0.24;
   for (int k = 0; k < 3; ++k) EXPECT_EQ(dr.Frame({weak}).kind, Kind::kNone) << k;
-  EXPECT_EQ(dr.Frame({weak}).reason, "enable lost");
+  const Decision lost = dr.Frame({weak});
+  EXPECT_EQ(lost.reason, "enable lost");
+  int explained = 0;
+  for (const WorkflowEvent& e : lost.events)
+    if (e.reason == "enable lost" && e.evidence.contains("why")) {
+      ++explained;
+      EXPECT_EQ(e.evidence["why"], "OK score under the enable threshold");
+      EXPECT_DOUBLE_EQ(e.evidence["track_ok_score"].get<double>(), 0.24);
+    }
+  EXPECT_GE(explained, 1);
   // The patient's hand with the confirming track id (association flipped) does not hold it.
   Driver d2;
   d2.HoldUntilConfirmed();

@@ -132,6 +132,11 @@ TEST(ClosedLoopTest, HoldModeStopsWhenTheHandIsWithdrawn) {
   const Json& stop = s["stops"][0];
   EXPECT_LT(stop["latency_ms"].get<double>(), 250.0);
   EXPECT_EQ(Count(s["events"], "reason", "enable lost"), 2);  // the stop decision and cancelled
+  // The stop says why the enable went: the withdrawn hand's track gone or its OK score too low.
+  const std::string why = stop["reason"].get<std::string>();
+  EXPECT_TRUE(why == "enable lost: confirming track not in the frame" ||
+              why == "enable lost: OK score under the enable threshold")
+      << why;
 }
 
 // A frozen camera during the motion (the driver repeats its last image): the camera monitor turns
