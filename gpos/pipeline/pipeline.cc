@@ -158,6 +158,8 @@ Json FrameResult::ToJson() const {
         j["crop_angle_deg"] = h.crop_angle_deg;
       }
       j["ok_score"] = h.est.ok_prob;
+      // Thumb tip to index tip in the 3D pose, mm (the ring's closure; diagnostics, no rule uses it).
+      j["thumb_index_tip_mm"] = (h.est.pose_aligned_mm[kThumbTip] - h.est.pose_aligned_mm[kIndexTip]).norm();
       j["ok"] = h.ok;
       j["hagrid_class"] = h.est.hagrid_class;
       j["hagrid_ok_prob"] = h.est.hagrid_prob[6];  // HaGRID class 6 is "ok" (data/hagrid.h)
