@@ -474,6 +474,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
 
   // The "O": ring centre, depth through the ring, camera and scanner frame.
   for (size_t n = 0; n < order.size(); ++n) {
+    if (duplicate[order[n]]) continue;  // dropped below: no depth reading or geometry for it
     HandResult& h = r.hands[order[n]];
     h.estimated = true;
     h.est = est[n];
