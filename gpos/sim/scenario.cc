@@ -209,8 +209,12 @@ StatusOr<ScenarioPlayer> ScenarioPlayer::Create(const std::string& name, uint64_
     Gesture g = Gesture::kOk;
     if (name == "almost_ok") {
       g = Gesture::kAlmostOk;
+      // The scene sampled an OK hand here: draw the almost-OK pose too (relabelling alone left a
+      // closed ring on screen). Its own stream, so the rest of the scenario is unchanged.
       HandSpec& h = s.technicians[0].hands[side];
       h.gesture = g;
+      Rng pose_rng = Rng(seed).Fork(0xA1);
+      h.pose = MakeGesturePose(g, h.shape, pose_rng, 1.0);
     }
     add_track(0, side, ReachAndHold(kRest, hold, g, wrist));
     p.duration_s_ = kRest + kApproach + hold + kWithdraw + kRest;
