@@ -1,8 +1,10 @@
 // gpos/train/hand_eval.cc: see the header.
 #include "gpos/train/hand_eval.h"
 
+#include <array>
 #include <chrono>
 #include <filesystem>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -188,6 +190,23 @@ StatusOr<Json> EvaluateHands(const EvalHandsOptions& o) {
   if (pos > 0 && neg > 0) {
     GPOS_ASSIGN_OR_RETURN(double auc, eval::RocAuc(ok_labels, ok_scores));
     j["gesture_auc"] = auc;
+  }
+  // Per true gesture: how many crops, and the share the OK head calls OK at 0.5 (for "ok" that is
+  // the TP rate, for every other gesture its false-OK rate: the hard negatives such as almost_ok
+  // and pinch_curled are the ones that matter for safety).
+  {
+    std::map<std::string, std::array<double, 3>> by;  // n, called OK, sum of scores
+    for (size_t i = 0; i < items.size(); ++i) {
+      if (items[i].ok < 0 || items[i].gesture.empty()) continue;
+      auto& a = by[items[i].gesture];
+      a[0] += 1;
+      a[1] += est[i].ok_prob >= 0.5;
+      a[2] += est[i].ok_prob;
+    }
+    Json g = Json::object();
+    for (const auto& [name, a] : by)
+      g[name] = {{"n", static_cast<int64_t>(a[0])}, {"ok_rate", a[1] / a[0]}, {"mean_ok_score", a[2] / a[0]}};
+    j["ok_rate_by_gesture"] = g;
   }
   j["n_hagrid"] = hag_labels.size();
   j["hagrid18_f1"] = Json();

@@ -7,7 +7,8 @@
 //        (predictions mapped back through the alignment)
 //   3D   mpjpe_mm (root-relative, camera frame) and pa_mpjpe_mm (FreiHAND align_w_scale
 //        Procrustes, eval/keypoints3d.h), over crops with 3D truth
-//   OK   gesture_auc (ROC AUC of the OK probability), gesture_tp / gesture_tn at 0.5
+//   OK   gesture_auc (ROC AUC of the OK probability), gesture_tp / gesture_tn at 0.5;
+//        ok_rate_by_gesture: per true gesture, n, the share called OK at 0.5 and the mean score
 //   18   hagrid18_f1: support-weighted F1 over crops with a HaGRID class (HaGRID v1's "F1
 //        Gestures"), hagrid18_macro_f1 beside it
 // Counts come with every metric (n_crops, n_3d, n_ok, n_not_ok, n_hagrid); a metric whose set is
