@@ -154,6 +154,10 @@ void AddSimulateCommand(CLI::App& app) {
     cmd->add_option("--crop-scale", o.crop_scale, "hands: crop side / max(box w, h)")->capture_default_str();
     cmd->add_option("--ok-fraction", o.ok_fraction, "hands: maximum share of OK crops")->capture_default_str();
     cmd->add_option("--okay-fraction", o.okay_fraction, "benchmark: share of okay frames")->capture_default_str();
+    cmd->add_option("--held-almost-ok-fraction", o.held_almost_ok_fraction,
+                    "hands, benchmark: share of the OK-holding technicians shown with an almost-OK (ring open 8.5-24.5 mm) "
+                    "held as the OK would be: the hardest negative (0 keeps earlier seeds' data unchanged)")
+        ->capture_default_str();
     cmd->add_flag("--overwrite", o.overwrite, "replace an existing output folder");
     AddDomainFlags(cmd, dom);
     cmd->footer("Examples:\n  gpos simulate dataset --task detect --count 2000 --seed 1 --out data/detect_train\n"

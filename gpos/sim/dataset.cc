@@ -146,10 +146,14 @@ Status DatasetOptions::Validate() const {
   if (crop_size_px < 16 || crop_size_px > 512) return InvalidArgumentError("--crop-size must be in [16, 512]");
   if (!(ok_fraction > 0 && ok_fraction <= 1)) return InvalidArgumentError("--ok-fraction must be in (0, 1]");
   if (!(okay_fraction >= 0 && okay_fraction <= 1)) return InvalidArgumentError("--okay-fraction must be in [0, 1]");
+  if (!(held_almost_ok_fraction >= 0 && held_almost_ok_fraction <= 1))
+    return InvalidArgumentError("--held-almost-ok-fraction must be in [0, 1], got " + std::to_string(held_almost_ok_fraction));
+  if (held_almost_ok_fraction > 0 && task == DatasetTask::kDetect)
+    return InvalidArgumentError("--held-almost-ok-fraction is for --task hands or benchmark, not detect");
   return OkStatus();
 }
 
-SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction) {
+SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction, double held_almost_ok_fraction) {
   SceneIntent in;
   switch (task) {
     case DatasetTask::kDetect:
@@ -170,6 +174,8 @@ SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fra
       if (in.technicians == 0) in.technicians = 1;  // a benchmark frame shows at least one technician
       break;
   }
+  // Drawn only when asked for, so that the data of earlier seeds stay byte for byte the same.
+  if (held_almost_ok_fraction > 0 && in.technician_ok) in.held_almost_ok = rng.Uniform() < held_almost_ok_fraction;
   (void)index;
   return in;
 }
@@ -195,7 +201,7 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
     fixed_camera->distortion.k2 = 0.01;
   }
   auto make = [&](int i, Rng& rng) {
-    SceneIntent intent = DatasetIntent(o.task, i, rng, o.okay_fraction);
+    SceneIntent intent = DatasetIntent(o.task, i, rng, o.okay_fraction, o.held_almost_ok_fraction);
     SceneSpec s = SampleScene(o.domain, intent, rng);
     if (fixed_camera) s.room.camera = *fixed_camera;
     return s;
@@ -360,6 +366,7 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
                {"ok_items", stats.ok_items}, {"hand_size_px_median", stats.hand_size_px_median},
                {"crop_size_px", o.crop_size_px}, {"crop_scale", o.crop_scale}, {"ok_fraction", o.ok_fraction},
                {"okay_fraction", o.okay_fraction}, {"generator", "gpos simulate dataset"}};
+  if (o.held_almost_ok_fraction > 0) meta["held_almost_ok_fraction"] = o.held_almost_ok_fraction;
   GPOS_RETURN_IF_ERROR(WriteJsonFile((dir / "dataset.json").string(), meta));
   GPOS_RETURN_IF_ERROR(Commit(o, dir));
   return stats;

@@ -34,6 +34,10 @@ struct DatasetOptions {
   double crop_scale = 1.4;    // hands: crop side = scale * max(box w, h)
   double ok_fraction = 0.11;  // hands: at most this share of OK crops (paper: ~1 OK to 8 others)
   double okay_fraction = 0.5; // benchmark: share of okay frames
+  // hands, benchmark: share of the frames drawn with a technician OK whose hand shows an almost-OK
+  // instead, held as the OK would be (SceneIntent::held_almost_ok). 0 keeps the data of earlier
+  // seeds byte for byte.
+  double held_almost_ok_fraction = 0.0;
   bool quiet = false;         // no progress bar
   Status Validate() const;
 };
@@ -54,7 +58,8 @@ enum class PngKind { kColor, kDepth, kMask };
 std::vector<int> DatasetPngParams(PngKind kind);
 
 // The frame index -> scene intent policy of each task (exposed for tests and benchmarks).
-SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction);
+SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction,
+                          double held_almost_ok_fraction = 0.0);
 
 // Hand crops use AlignedCropAffine (gpos/core/frame.h), the same alignment as the runtime.
 

@@ -405,7 +405,8 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
     int reach = rng.Bernoulli(0.8) ? 1 : 0;
     if (ok_here) {
       HandSpec& hand = tech.hands[reach];
-      hand = SampleHand(rng, hand.shape, Gesture::kOk);
+      const bool almost = intent.held_almost_ok && t == 0;
+      hand = SampleHand(rng, hand.shape, almost ? Gesture::kAlmostOk : Gesture::kOk);
       Vec3d ring = layout.coil_centre_world +
                    Vec3d(rng.Normal(0, 0.008), rng.Uniform(0.06, 0.22), rng.Normal(0, 0.008));
       if (t == 1) ring.z() += rng.Bernoulli(0.5) ? 0.2 : -0.2;  // a second OK hand beside the first
@@ -414,7 +415,7 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
       double yaw = std::atan2(to_table.x(), to_table.z()) + rng.Normal(0, 25.0) * kDeg;
       double tilt = rng.Normal(0, 15.0) * kDeg;
       hand.wrist_target = OkWristPose(hand.shape, hand.pose, ring, r.T_scanner_from_camera.translation(), yaw, tilt);
-      s.ok_technician = (t == 0) ? 0 : s.ok_technician;
+      if (!almost) s.ok_technician = (t == 0) ? 0 : s.ok_technician;
     } else if (tech.hands[reach].gesture != Gesture::kRelaxed || rng.Bernoulli(0.5)) {
       // A non-OK hand over the patient (adjusting the coil, pointing, gesturing).
       HandSpec& hand = tech.hands[reach];
@@ -437,7 +438,7 @@ SceneSpec SampleScene(const DomainOptions& dom, const SceneIntent& intent, Rng& 
     }
     s.technicians.push_back(tech);
   }
-  if (intent.technician_ok) s.ok_technician = 0;
+  if (intent.technician_ok && !intent.held_almost_ok) s.ok_technician = 0;
   return s;
 }
 

@@ -70,6 +70,10 @@ struct SceneIntent {
   std::optional<Gesture> technician_gesture;
   // Both hands of every technician over the table (benchmarks that need many hands in view).
   bool both_hands_over_table = false;
+  // With technician_ok: technician 0's held hand shows an almost-OK (the ring open 8.5-24.5 mm)
+  // placed exactly as the OK would be, ring toward the camera over the coil: the unfinished OK, the
+  // hardest negative. The frame is then not okay.
+  bool held_almost_ok = false;
   static SceneIntent OkFrame() { SceneIntent i; i.technician_ok = true; return i; }
 };
 

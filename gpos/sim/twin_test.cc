@@ -2,6 +2,7 @@
 #include "gpos/sim/twin.h"
 
 #include <algorithm>
+#include <cmath>
 #include <opencv2/core.hpp>
 
 #include "gpos/sim/dataset.h"
@@ -151,6 +152,65 @@ TEST(TwinTest, HandsAreAboutThePapersSize) {
   double median = sizes[sizes.size() / 2];
   EXPECT_GT(median, 25.0);
   EXPECT_LT(median, 70.0);
+}
+
+// The held almost-OK is the OK's scene with the ring left open: same placement (ring over the coil,
+// toward the camera), no okay label.
+TEST(TwinTest, HeldAlmostOkIsPlacedLikeTheOkButIsNotOkay) {
+  int checked = 0;
+  for (int seed = 300; seed < 308; ++seed) {
+    SceneIntent in = SceneIntent::OkFrame();
+    in.held_almost_ok = true;
+    SimFrame a = MakeFrame(seed, in);
+    SimFrame ok = MakeFrame(seed, SceneIntent::OkFrame());
+    EXPECT_FALSE(a.truth.okay) << "seed " << seed;
+    for (const HandTruth& h : a.truth.hands) EXPECT_FALSE(h.is_ok) << "seed " << seed;
+    if (!ok.truth.okay) continue;  // the OK's ring out of view in this room
+    // The same room and technician; the held hand's ring over the coil where the OK's ring is
+    // (across and along the table; the height above the coil is drawn anew), the ring open.
+    const HandTruth* held = nullptr;
+    double best = 1e9;
+    for (const HandTruth& h : a.truth.hands) {
+      if (h.role != Role::kTechnician || h.gesture != Gesture::kAlmostOk || !h.ring_center_scanner_mm) continue;
+      const Vec3d d = *h.ring_center_scanner_mm - *ok.truth.center_scanner_mm;
+      if (std::hypot(d.x(), d.z()) < best) best = std::hypot(d.x(), d.z()), held = &h;
+    }
+    ASSERT_NE(held, nullptr) << "seed " << seed;
+    EXPECT_LT(best, 40.0) << "seed " << seed;
+    EXPECT_GE(held->tip_gap_mm, 8.0) << "seed " << seed;
+    EXPECT_LE(held->tip_gap_mm, 25.0) << "seed " << seed;
+    EXPECT_GT(held->visible_fraction, 0.5) << "seed " << seed;
+    ++checked;
+  }
+  EXPECT_GE(checked, 4);
+}
+
+TEST(TwinTest, HeldAlmostOkFractionDrawsOnlyWhenAsked) {
+  // 0: the intent stream is the one earlier datasets were made with (nothing extra is drawn).
+  Rng a(5), b(5);
+  for (int i = 0; i < 50; ++i) {
+    SceneIntent x = DatasetIntent(DatasetTask::kHands, i, a, 0.5);
+    SceneIntent y = DatasetIntent(DatasetTask::kHands, i, b, 0.5, 0.0);
+    EXPECT_EQ(x.technician_ok, y.technician_ok);
+    EXPECT_FALSE(y.held_almost_ok);
+  }
+  EXPECT_EQ(a.Uniform(), b.Uniform());
+  Rng c(6);
+  int ok = 0, held = 0;
+  for (int i = 0; i < 400; ++i) {
+    SceneIntent x = DatasetIntent(DatasetTask::kBenchmark, i, c, 0.5, 0.5);
+    ok += x.technician_ok;
+    held += x.held_almost_ok;
+    if (x.held_almost_ok) EXPECT_TRUE(x.technician_ok);
+  }
+  EXPECT_NEAR(static_cast<double>(held) / ok, 0.5, 0.1);
+  DatasetOptions o;
+  o.out = "x";
+  o.held_almost_ok_fraction = 1.5;
+  EXPECT_THAT(o.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--held-almost-ok-fraction")));
+  o.held_almost_ok_fraction = 0.3;
+  o.task = DatasetTask::kDetect;
+  EXPECT_THAT(o.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("not detect")));
 }
 
 TEST(TwinTest, DomainValidationNamesTheOption) {
