@@ -39,6 +39,11 @@ void AddHandTrainCommand(CLI::App* train, train::HandModel model, const std::str
     cmd->add_flag("--no-hagrid18", [&o](int64_t) { o.hagrid18 = false; }, "do not train the 18-class HaGRID head");
     cmd->add_option("--pos-weight", o.pos_weight, "BCE weight of OK crops (0: negatives / positives)")
         ->capture_default_str();
+    cmd->add_flag("--train-trunk", o.train_trunk,
+                  "f_local: train the pose trunk too, with the gesture loss plus --pose-loss-weight x the stage-1 pose loss "
+                  "(not the paper's frozen stage 2; writes the whole pose checkpoint)");
+    cmd->add_option("--pose-loss-weight", o.pose_loss_weight, "with --train-trunk: weight of the pose + camera L1 loss")
+        ->capture_default_str();
   }
   if (model != train::HandModel::kGesture)
     cmd->add_option("--init", o.init, "start from these weights (fine-tuning)")->capture_default_str();

@@ -218,6 +218,15 @@ StatusOr<Json> EvaluateHands(const EvalHandsOptions& o) {
     j["hagrid18_macro_f1"] = cm.macro_f1;
   }
   if (!o.draw.empty()) GPOS_RETURN_IF_ERROR(DrawSheet(items, est, o.draw, o.draw_count));
+  if (!o.scores.empty()) {
+    std::string text;
+    for (size_t i = 0; i < items.size(); ++i) {
+      Json line = {{"id", items[i].id}, {"gesture", items[i].gesture},
+                   {"is_ok", items[i].ok < 0 ? Json(nullptr) : Json(items[i].ok == 1)}, {"ok_score", est[i].ok_prob}};
+      text += line.dump() + "\n";
+    }
+    GPOS_RETURN_IF_ERROR(WriteTextFileAtomic(o.scores, text).WithContext("eval hands: --scores"));
+  }
   return j;
 }
 

@@ -31,6 +31,7 @@ struct EvalHandsOptions {
   int limit = -1;       // first N crops, -1 = all
   std::string draw;     // contact sheet PNG of the first crops with predictions, "" = none
   int draw_count = 48;
+  std::string scores;   // JSONL, one line per crop: id, gesture, is_ok, ok_score; "" = none
   bool quiet = false;
   // Crops placed as a detector places them: each crop gets one of these measured errors
   // (`gpos eval detector --crop-errors`), drawn with crop_error_seed and the crop's index, so the

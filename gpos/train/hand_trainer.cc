@@ -150,6 +150,9 @@ Status TrainHandsOptions::Validate() const {
       return InvalidArgumentError(w + "--pose (the stage-1 pose checkpoint) is required for --gesture-input " +
                                   gesture_input);
     if (pos_weight < 0) return InvalidArgumentError(w + "--pos-weight must be >= 0 (0 = balanced)");
+    if (train_trunk && gesture_input != "f_local")
+      return InvalidArgumentError(w + "--train-trunk needs --gesture-input f_local, got " + gesture_input);
+    if (!(pose_loss_weight >= 0)) return InvalidArgumentError(w + "--pose-loss-weight must be >= 0");
   }
   if (!init.empty() && model == HandModel::kGesture)
     return InvalidArgumentError(w + "--init is for landmarks and pose; gesture starts from --pose");
@@ -262,10 +265,14 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
                                       std::to_string(base.net_options.input_size) + " px crops, not " + std::to_string(S));
         pnet = base.net;
         init_sha = base.sha256;
-        pnet->SetTrunkFrozen(true);
+        pnet->SetTrunkFrozen(!o.train_trunk);
         pnet->train();
         if (o.gesture_input == "f_local") {
           params = pnet->GestureParameters();
+          if (o.train_trunk) {
+            auto t = pnet->TrunkParameters();
+            params.insert(params.end(), t.begin(), t.end());
+          }
           if (o.hagrid18) {
             auto h = pnet->HagridParameters();
             params.insert(params.end(), h.begin(), h.end());
@@ -355,12 +362,26 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         }
         cls[i] = items[i]->hagrid_class;
       }
-      torch::Tensor logit, hagrid;
+      torch::Tensor logit, hagrid, pose_loss;
       if (o.gesture_input == "f_local") {
         torch::Tensor heat = PredictHeat(frozen_lm, images);
         nn::PoseNetOutput out = pnet->forward(images, heat);
         logit = out.ok_logit;
         hagrid = out.hagrid_logits;
+        if (o.train_trunk && o.pose_loss_weight > 0) {
+          // Over the crops with 3D truth (a 2D-only set such as HaGRID has none).
+          std::vector<int64_t> idx;
+          std::vector<const HandTrainItem*> with3d;
+          for (int64_t i = 0; i < n; ++i)
+            if (items[i]->rel_mm) idx.push_back(i), with3d.push_back(items[i]);
+          if (!idx.empty()) {
+            torch::Tensor sel = torch::tensor(idx);
+            torch::Tensor cam_m;
+            torch::Tensor cam = CamTargets(with3d, &cam_m);
+            pose_loss = (out.pose_mm.index_select(0, sel) - PoseTargets(with3d)).abs().mean() / 10.0 +
+                        ((out.cam_t.index_select(0, sel) - cam).abs() * cam_m).sum() / (3 * cam_m.sum() + 1e-6);
+          }
+        }
       } else {
         GPOS_ASSIGN_OR_RETURN(torch::Tensor f, gesture_features(images, items));
         logit = mlp->forward(f).reshape({-1});
@@ -370,6 +391,10 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
           (ok_m.sum() + 1e-6);
       r.loss = bce;
       r.parts = {{"bce", bce.item<double>()}};
+      if (pose_loss.defined()) {
+        r.loss = r.loss + o.pose_loss_weight * pose_loss;
+        r.parts["pose_cam_l1"] = pose_loss.item<double>();
+      }
       if (hagrid.defined() && o.hagrid18) {
         std::vector<int64_t> idx, lab;
         for (int64_t i = 0; i < n; ++i)
@@ -441,6 +466,19 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
           nn::PoseNetOutput out = pnet->forward(images, heat);
           logit = out.ok_logit;
           hag = out.hagrid_logits;
+          if (o.train_trunk) {  // the trunk moves: watch its 3D pose too
+            torch::Tensor p = out.pose_mm.contiguous();
+            auto a = p.accessor<float, 3>();
+            for (size_t k = 0; k < items.size(); ++k) {
+              if (!items[k]->rel_mm) continue;
+              eval::Keypoints3dSample s;
+              for (int jj = 0; jj < kNumHandKeypoints; ++jj) {
+                s.gt_m.push_back((*items[k]->rel_mm)[jj] * 1e-3);
+                s.pred_m.push_back(Vec3d(a[k][jj][0], a[k][jj][1], a[k][jj][2]) * 1e-3);
+              }
+              kp3.push_back(std::move(s));
+            }
+          }
         } else {
           GPOS_ASSIGN_OR_RETURN(torch::Tensor f, gesture_features(images, items));
           logit = mlp->forward(f).reshape({-1});
@@ -483,6 +521,14 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         j["mpjpe_mm"] = m.mpjpe_mm();
         j["pa_mpjpe_mm"] = mp.mpjpe_mm();
       } else {
+        if (!kp3.empty()) {
+          GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics m, eval::EvaluateKeypoints3d(kp3, {}));
+          eval::Keypoints3dOptions pa;
+          pa.alignment = eval::Alignment::kFreiHand;
+          GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics mp, eval::EvaluateKeypoints3d(kp3, pa));
+          j["mpjpe_mm"] = m.mpjpe_mm();
+          j["pa_mpjpe_mm"] = mp.mpjpe_mm();
+        }
         if (!ok_labels.empty()) {
           auto auc = eval::RocAuc(ok_labels, ok_scores);
           j["gesture_auc"] = auc.ok() ? Json(*auc) : Json();
@@ -540,7 +586,8 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         {"val_data", o.val},
         {"hyper", {{"epochs", o.epochs}, {"batch", o.batch}, {"lr", o.lr}, {"weight_decay", o.weight_decay},
                    {"augment", o.augment}, {"heatmaps", o.heatmaps}, {"gesture_input", o.gesture_input},
-                   {"pos_weight", pos_weight}, {"hagrid18", o.hagrid18}, {"threads", o.threads}}},
+                   {"pos_weight", pos_weight}, {"hagrid18", o.hagrid18}, {"threads", o.threads},
+                   {"train_trunk", o.train_trunk}, {"pose_loss_weight", o.pose_loss_weight}}},
         {"augmentation", {{"low_res_low_light", o.augmentation.low_res_low_light},
                           {"rotation_deg", {o.augmentation.rotation_min_deg, o.augmentation.rotation_max_deg}},
                           {"rotation", o.augmentation.rotation},

@@ -49,6 +49,12 @@ struct TrainHandsOptions {
   std::string gesture_input = "f_local";  // gesture: f_local | kp2d | kp3d
   bool hagrid18 = true;           // gesture f_local: also train the 18-class HaGRID MLP
   double pos_weight = 0;          // gesture: BCE weight of OK crops, 0 = n_negative / n_positive
+  // gesture f_local: also train the pose trunk with the gesture loss (not the paper's frozen stage
+  // 2), keeping its 3D pose with pose_loss_weight x the stage-1 loss on the same crops. For
+  // gestures that differ in a detail the pose loss alone does not teach F_l to see (the open ring
+  // of an almost-OK).
+  bool train_trunk = false;
+  double pose_loss_weight = 1.0;
   int epochs = 0;                 // 0 = the model's default (DefaultEpochs)
   int batch = 32;
   double lr = 0;                  // 0 = the model's default (DefaultLr)

@@ -139,6 +139,33 @@ TEST(HandTrainerTest, GestureStageTrainsOnlyTheHeadsAndReportsItsMetrics) {
   EXPECT_TRUE(moved);
 }
 
+TEST(HandTrainerTest, GestureWithTrainTrunkMovesTheTrunkAndWatchesThePose) {
+  const Trained& t = Models();
+  TrainHandsOptions g = Tiny(HandModel::kGesture, Root() + "/pose_tt.pt");
+  g.landmarks = t.landmarks;
+  g.pose = t.pose;
+  g.train_trunk = true;
+  g.val = Root() + "/hands";
+  g.max_val_items = 48;
+  g.max_steps = 30;
+  GPOS_ASSERT_OK_AND_ASSIGN(TrainHandsResult r, TrainHands(g));
+  const auto& l = r.step_losses;
+  ASSERT_GE(l.size(), 20u);
+  EXPECT_LT(Mean(l, l.size() - 5, l.size()), Mean(l, 0, 5));
+  // The validation reports the 3D pose as well as the gesture: the trunk is no longer frozen.
+  for (const char* k : {"gesture_auc", "mpjpe_mm", "pa_mpjpe_mm"}) EXPECT_TRUE(r.last_val.contains(k)) << k;
+  GPOS_ASSERT_OK_AND_ASSIGN(nn::LoadedPoseNet before, nn::LoadPoseCheckpoint(t.pose));
+  GPOS_ASSERT_OK_AND_ASSIGN(nn::LoadedPoseNet after, nn::LoadPoseCheckpoint(g.out));
+  auto tb = before.net->TrunkParameters(), ta = after.net->TrunkParameters();
+  ASSERT_EQ(tb.size(), ta.size());
+  bool moved = false;
+  for (size_t i = 0; i < tb.size(); ++i) moved |= !torch::equal(tb[i], ta[i]);
+  EXPECT_TRUE(moved);
+  // Only with the paper's MLP on F_l.
+  g.gesture_input = "kp2d";
+  EXPECT_THAT(TrainHands(g).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--train-trunk")));
+}
+
 TEST(HandTrainerTest, AblationClassifierOnTwoDKeypointsTrains) {
   TrainHandsOptions o = Tiny(HandModel::kGesture, Root() + "/kp2d.pt");
   o.landmarks = Models().landmarks;
