@@ -159,10 +159,12 @@ void AddSimulateCommand(CLI::App& app) {
                     "held as the OK would be: the hardest negative (0 keeps earlier seeds' data unchanged)")
         ->capture_default_str();
     cmd->add_flag("--overwrite", o.overwrite, "replace an existing output folder");
+    cmd->add_flag("--quiet", o.quiet, "no progress bar");
     AddDomainFlags(cmd, dom);
     cmd->footer("Examples:\n  gpos simulate dataset --task detect --count 2000 --seed 1 --out data/detect_train\n"
                 "  gpos simulate dataset --task hands --count 20000 --seed 2 --out data/hands_train\n"
-                "  gpos simulate dataset --task benchmark --count 4000 --seed 7 --lighting dark --out data/bench_dark");
+                "  gpos simulate dataset --task benchmark --count 4000 --seed 7 --lighting dark --out data/bench_dark\n"
+                "  gpos simulate dataset --task hands --count 8000 --seed 303 --held-almost-ok-fraction 0.7 --out data/hands_hard");
     cmd->callback([] {
       auto t = sim::ParseDatasetTask(task);
       if (!t.ok()) return Fail(t.status());
