@@ -165,12 +165,9 @@ StatusOr<Json> EvaluateHands(const EvalHandsOptions& o) {
   j["mpjpe_mm"] = Json();
   j["pa_mpjpe_mm"] = Json();
   if (!kp3.empty()) {
-    GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics m, eval::EvaluateKeypoints3d(kp3, {}));
-    eval::Keypoints3dOptions pa;
-    pa.alignment = eval::Alignment::kFreiHand;
-    GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics mp, eval::EvaluateKeypoints3d(kp3, pa));
-    j["mpjpe_mm"] = m.mpjpe_mm();
-    j["pa_mpjpe_mm"] = mp.mpjpe_mm();
+    GPOS_ASSIGN_OR_RETURN(eval::FreiHandResult r, eval::EvaluateFreiHand(kp3));
+    j["mpjpe_mm"] = r.unaligned.mpjpe_mm();
+    j["pa_mpjpe_mm"] = r.aligned.mpjpe_mm();
   }
   int64_t pos = 0, neg = 0, tp = 0, tn = 0;
   for (size_t k = 0; k < ok_labels.size(); ++k) {

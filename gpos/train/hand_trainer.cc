@@ -447,11 +447,12 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
           GPOS_ASSIGN_OR_RETURN(HeatBatch t, HeatTargets(items, codec));
           heat = t.heat;
         }
-        if (o.model == HandModel::kPose) {
-          nn::PoseNetOutput out = pnet->forward(images, heat);
-          torch::Tensor p = out.pose_mm.contiguous();
+        // The predicted 3D pose against the truth, for the crops that have one (every pose crop).
+        auto add_pose = [&](const torch::Tensor& pose_mm) {
+          torch::Tensor p = pose_mm.contiguous();
           auto a = p.accessor<float, 3>();
           for (size_t k = 0; k < items.size(); ++k) {
+            if (!items[k]->rel_mm) continue;
             eval::Keypoints3dSample s;
             for (int j = 0; j < kNumHandKeypoints; ++j) {
               s.gt_m.push_back((*items[k]->rel_mm)[j] * 1e-3);
@@ -459,6 +460,9 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
             }
             kp3.push_back(std::move(s));
           }
+        };
+        if (o.model == HandModel::kPose) {
+          add_pose(pnet->forward(images, heat).pose_mm);
           continue;
         }
         torch::Tensor logit, hag;
@@ -466,19 +470,7 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
           nn::PoseNetOutput out = pnet->forward(images, heat);
           logit = out.ok_logit;
           hag = out.hagrid_logits;
-          if (o.train_trunk) {  // the trunk moves: watch its 3D pose too
-            torch::Tensor p = out.pose_mm.contiguous();
-            auto a = p.accessor<float, 3>();
-            for (size_t k = 0; k < items.size(); ++k) {
-              if (!items[k]->rel_mm) continue;
-              eval::Keypoints3dSample s;
-              for (int jj = 0; jj < kNumHandKeypoints; ++jj) {
-                s.gt_m.push_back((*items[k]->rel_mm)[jj] * 1e-3);
-                s.pred_m.push_back(Vec3d(a[k][jj][0], a[k][jj][1], a[k][jj][2]) * 1e-3);
-              }
-              kp3.push_back(std::move(s));
-            }
-          }
+          if (o.train_trunk) add_pose(out.pose_mm);  // the trunk moves: watch its 3D pose too
         } else {
           GPOS_ASSIGN_OR_RETURN(torch::Tensor f, gesture_features(images, items));
           logit = mlp->forward(f).reshape({-1});
@@ -512,22 +504,12 @@ StatusOr<TrainHandsResult> TrainHands(const TrainHandsOptions& opt) {
         }
         GPOS_ASSIGN_OR_RETURN(eval::EpeResult e, eval::KeypointEpe(kp2));
         j["epe_px"] = e.mean_px;
-      } else if (o.model == HandModel::kPose) {
-        eval::Keypoints3dOptions none;
-        GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics m, eval::EvaluateKeypoints3d(kp3, none));
-        eval::Keypoints3dOptions pa;
-        pa.alignment = eval::Alignment::kFreiHand;
-        GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics mp, eval::EvaluateKeypoints3d(kp3, pa));
-        j["mpjpe_mm"] = m.mpjpe_mm();
-        j["pa_mpjpe_mm"] = mp.mpjpe_mm();
       } else {
-        if (!kp3.empty()) {
-          GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics m, eval::EvaluateKeypoints3d(kp3, {}));
-          eval::Keypoints3dOptions pa;
-          pa.alignment = eval::Alignment::kFreiHand;
-          GPOS_ASSIGN_OR_RETURN(eval::Keypoints3dMetrics mp, eval::EvaluateKeypoints3d(kp3, pa));
-          j["mpjpe_mm"] = m.mpjpe_mm();
-          j["pa_mpjpe_mm"] = mp.mpjpe_mm();
+        // Pose: always; gesture: with --train-trunk (kp3 is empty otherwise).
+        if (o.model == HandModel::kPose || !kp3.empty()) {
+          GPOS_ASSIGN_OR_RETURN(eval::FreiHandResult r, eval::EvaluateFreiHand(kp3));
+          j["mpjpe_mm"] = r.unaligned.mpjpe_mm();
+          j["pa_mpjpe_mm"] = r.aligned.mpjpe_mm();
         }
         if (!ok_labels.empty()) {
           auto auc = eval::RocAuc(ok_labels, ok_scores);
