@@ -147,6 +147,7 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     ra.p.refine_crops = a.hand_path.refine_crops;
     ra.p.track_crops = a.hand_path.track_crops;
     ra.p.continue_threshold = a.hand_path.continue_threshold;
+    ra.p.held_crops = a.hand_path.held_crops;
     ra.p.dedup_min_iou = a.hand_path.dedup_min_iou;
     StatusOr<Json> ran = RunPipelineOnSource(ra);
     if (!ran.ok()) {

@@ -17,6 +17,10 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
                   "a technician hand the detector scores this much (under its threshold) still continues an "
                   "established track (0: off; pipeline.h)")
       ->capture_default_str();
+  cmd->add_flag("--held-crops,!--no-held-crops", p->held_crops,
+                "hold-to-run: the confirming hand, missed by the detector during the warning and the motion, is "
+                "cropped from its last keypoints (pipeline.h)")
+      ->capture_default_str();
 }
 
 Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking) {
@@ -24,6 +28,7 @@ Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking)
   if (with_tracking) {
     j["track_crops"] = p.track_crops;
     j["continue_threshold"] = p.continue_threshold;
+    j["held_crops"] = p.held_crops;
   }
   return j;
 }

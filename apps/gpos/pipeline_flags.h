@@ -11,11 +11,11 @@
 namespace gpos::cli {
 
 // --refine-crops, --dedup-iou and, where the command tracks hands across frames (with_tracking),
-// --track-crops and --continue-threshold; defaults: *p's.
+// --track-crops, --continue-threshold and --held-crops; defaults: *p's.
 void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tracking);
 
 // The same options as JSON, for a command's results (refine_crops, dedup_min_iou, and with
-// tracking track_crops, continue_threshold).
+// tracking track_crops, continue_threshold, held_crops).
 Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking);
 
 }  // namespace gpos::cli

@@ -719,6 +719,11 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
       act(fsm.Observe(ToObservation(r, /*camera_healthy=*/false)), now);
     } else if (run) {
       last_processed_t = frame.timestamp;
+      // Hold-to-run: the confirming hand stays estimated through the warning and the motion where
+      // the detector loses it over the moving scene (PipelineOptions::held_crops).
+      const bool holding = fsm.options().enable == workflow::EnableMode::kHold &&
+                           (fsm.state() == workflow::State::kWarning || fsm.state() == workflow::State::kMoving);
+      pipe->SetHeldTrack(holding ? fsm.track() : std::nullopt);
       auto pr = pipe->Process(frame);
       if (!pr.ok()) {
         result = pr.status();

@@ -128,6 +128,11 @@ Status PipelineOptions::Validate() const {
   if (!(dedup_min_iou >= 0 && dedup_min_iou < 1))
     return InvalidArgumentError("pipeline: dedup min IoU must be in [0, 1) (0: off), got " +
                                 std::to_string(dedup_min_iou));
+  if (!(held_min_ok > 0 && held_min_ok < 1))
+    return InvalidArgumentError("pipeline: held min OK must be in (0, 1), got " + std::to_string(held_min_ok));
+  if (!(held_max_drift > 0 && held_max_drift <= 2))
+    return InvalidArgumentError("pipeline: held max drift must be in (0, 2] crop sides, got " +
+                                std::to_string(held_max_drift));
   if (!(refine_min_iou >= 0 && refine_min_iou < 1))
     return InvalidArgumentError("pipeline: refine min IoU must be in [0, 1), got " + std::to_string(refine_min_iou));
   GPOS_RETURN_IF_ERROR(depth.Validate().WithContext("pipeline: depth reading"));
@@ -150,6 +155,7 @@ Json FrameResult::ToJson() const {
            {"technician", h.technician},
            {"estimated", h.estimated}};
     if (h.det.weak) j["weak"] = true;  // under the detector threshold, continuing its track
+    if (h.held_crop) j["held_crop"] = true;  // no detection: the held track's crop (held_crops)
     if (h.estimated) {
       j["crop_refined"] = h.crop_refined;
       j["crop_tracked"] = h.crop_tracked;
@@ -224,6 +230,12 @@ struct Pipeline::Impl {
     RefinedCrop crop;
   };
   std::vector<PrevCrop> prev_crops;
+  // held_crops: the held track, its crop from the keypoints of the last frame it was estimated,
+  // and that crop where the hold began (the first one).
+  std::optional<int64_t> held_track;
+  std::optional<RefinedCrop> held_crop;
+  std::optional<Box2d> held_anchor;
+  double held_last_ok = 0;  // the held track's last estimate's OK probability
 
   void Localize(const Frame& frame, HandResult* h) const;
 };
@@ -329,7 +341,21 @@ Status Pipeline::SetCalibration(const PinholeCamera& camera, const std::optional
 void Pipeline::Reset() {
   impl_->tracker->Reset();
   impl_->prev_crops.clear();
+  impl_->held_track.reset();  // its track is gone
+  impl_->held_crop.reset();
+  impl_->held_anchor.reset();
 }
+
+void Pipeline::SetHeldTrack(std::optional<int64_t> track_id) {
+  Impl& I = *impl_;
+  if (track_id == I.held_track) return;
+  I.held_track = track_id;
+  I.held_crop.reset();
+  I.held_anchor.reset();
+  I.held_last_ok = 0;
+}
+
+std::optional<int64_t> Pipeline::held_track() const { return impl_->held_track; }
 
 Json Pipeline::Describe() const {
   const Impl& I = *impl_;
@@ -337,7 +363,8 @@ Json Pipeline::Describe() const {
               {"threads", I.o.threads},           {"detector_threshold", I.o.detector_threshold},
               {"ok_threshold", I.o.ok_threshold}, {"tracking", I.o.track},
               {"continue_threshold", I.o.track ? I.o.continue_threshold : 0.f},
-              {"dedup_min_iou", I.o.dedup_min_iou}};
+              {"dedup_min_iou", I.o.dedup_min_iou},
+              {"held_crops", I.o.track && I.o.held_crops}};
 }
 
 FrameResult Pipeline::Skip(const Frame& frame) {
@@ -383,6 +410,34 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     r.n_patient += !h.technician;
     r.hands.push_back(h);
   }
+  // Held crops: the held track's hand, when no technician hand is on its last box.
+  if (I.o.track && I.o.held_crops && I.held_track && I.held_crop && I.held_anchor) {
+    const Track* t = nullptr;
+    for (const Track& k : I.tracker->tracks())
+      if (k.id == *I.held_track) t = &k;
+    bool served = false;
+    if (t)
+      for (const HandResult& h : r.hands)
+        if (h.technician && IoU(h.det.box, t->box) >= I.o.continue_min_iou) served = true;
+    const Box2d& a = *I.held_anchor;
+    const double drift = (I.held_crop->box.center() - a.center()).norm();
+    if (t && !served && !t->is_patient && t->consecutive_misses <= I.o.continue_max_missed &&
+        I.held_last_ok >= I.o.held_min_ok &&
+        drift <= I.o.held_max_drift * std::max(a.width(), a.height())) {
+      HandResult h;
+      h.det.category = 1;
+      h.det.box = I.held_crop->box;
+      h.det.angle_deg = I.held_crop->angle_deg;
+      h.det.score = 0;
+      h.det.weak = true;
+      h.det.is_patient = false;
+      h.det.body_index = -1;
+      h.technician = true;
+      h.held_crop = true;
+      r.n_technician += 1;
+      r.hands.push_back(h);
+    }
+  }
 
   // 3. Align and crop the technician hands (best first, at most max_hands).
   std::vector<int> order;
@@ -399,7 +454,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     HandResult& h = r.hands[i];
     h.crop_box = h.det.box;
     h.crop_angle_deg = h.det.angle_deg;
-    if (I.o.track_crops && I.o.track) {
+    if (I.o.track_crops && I.o.track && !h.held_crop) {
       int best = -1;
       double best_iou = I.o.refine_min_iou;
       for (size_t k = 0; k < I.prev_crops.size(); ++k) {
@@ -430,7 +485,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     std::vector<size_t> untracked;
     std::vector<hands::HandCropInput> first_crops;
     for (size_t n = 0; n < order.size(); ++n)
-      if (!r.hands[order[n]].crop_tracked) {
+      if (!r.hands[order[n]].crop_tracked && !r.hands[order[n]].held_crop) {
         untracked.push_back(n);
         first_crops.push_back(crops[n]);
       }
@@ -521,6 +576,16 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
       if (h.estimated) h.ring_px_smoothed = t->ring_px_smoothed;
       if (h.target_scanner_mm) h.target_scanner_mm_smoothed = t->target_scanner_mm_smoothed;
     }
+    // Held crops: the held track's next crop, from its keypoints here.
+    if (I.o.held_crops && I.held_track)
+      for (const HandResult& h : r.hands)
+        if (h.estimated && h.track_id == *I.held_track) {
+          const RefinedCrop rc = RefinedCropFromKeypoints(h.est.keypoints_frame_px, frame, I.camera);
+          if (rc.box.area() <= 0) continue;
+          I.held_crop = rc;
+          I.held_last_ok = h.est.ok_prob;
+          if (!I.held_anchor) I.held_anchor = rc.box;
+        }
   } else {
     for (HandResult& h : r.hands) h.target_scanner_mm_smoothed = h.target_scanner_mm;
   }

@@ -110,6 +110,23 @@ struct PipelineOptions {
   double dedup_min_iou = 0.5;
   double continue_min_iou = 0.3;
   int continue_max_missed = 2;
+  // Held crops (hold-to-run, SAFETY.md rule 14): while the run loop holds a track (SetHeldTrack:
+  // the confirming hand, in the warning and the motion of a hold-mode request), a frame in which no
+  // technician hand overlaps that track's last box (IoU >= continue_min_iou) still estimates that
+  // hand, from a crop cut from its keypoints in the last frame it was estimated (their box and
+  // angle, as refine_crops: MediaPipe's region of interest from the previous landmarks), and the
+  // hand models decide OK or not as on any crop. The hand is held still while the table moves under
+  // it, and the scene under it is what the detector loses it in (its score falls under 0.05 as the
+  // patient's hands slide under the held hand). Such a hand is flagged HandResult::held_crop; it
+  // continues the held track only (never starts one, never confirms: the workflow holds a track
+  // after confirmation only), and not once its crop has drifted from where the hold began by more
+  // than held_max_drift x that crop's side (the hand has moved: no held crop, the enable goes with
+  // the OK), nor once the held track's last estimate scored under held_min_ok (the OK has gone: a
+  // withdrawn hand leaves one crop of the scene, scored not OK, and the track then ends as any
+  // track does; the workflow's enable is lost on that score as before).
+  bool held_crops = true;
+  double held_max_drift = 0.5;
+  double held_min_ok = 0.25;  // the workflow's enable_ok_threshold by default
   TrackerOptions tracker;
   Status Validate() const;
 };
@@ -135,6 +152,7 @@ struct HandResult {
   std::string no_target_reason;        // "" when target_source == "depth"
   bool crop_refined = false;           // the estimate is from the landmark-refined crop
   bool crop_tracked = false;           // ... from the previous frame's keypoints (track_crops)
+  bool held_crop = false;  // no detection: the held track's crop from its last keypoints (held_crops)
   Box2d crop_box;                      // the box and angle the estimate's crop was cut from
   double crop_angle_deg = 0;
 };
@@ -179,6 +197,11 @@ class Pipeline {
   FrameResult Skip(const Frame& frame);
   // Forgets every track (a new scene).
   void Reset();
+  // Held crops (PipelineOptions::held_crops): the track whose hand is kept estimated when the
+  // detector misses it, from the next Process on; nullopt ends it. Setting a different track (or
+  // nullopt) forgets the crop and where the hold began.
+  void SetHeldTrack(std::optional<int64_t> track_id);
+  std::optional<int64_t> held_track() const;
   const PipelineOptions& options() const;
   const ModelSet& models() const;
   double ok_threshold() const;  // the OK threshold in use (the option's, or the models' when it is 0)

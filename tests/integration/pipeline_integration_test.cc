@@ -239,6 +239,102 @@ TEST_F(PipelineIntegrationTest, CropsFromKeypointsRefineAndFollowTheHand) {
   EXPECT_THAT(Pipeline::Create(bad).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("refine min IoU")));
 }
 
+TEST_F(PipelineIntegrationTest, HeldCropsCarryTheHeldHandThroughDetectorMissesAndEndWithItsOk) {
+  // ok_hold seed 3: the OK is held from 1.8 s for 4 s, then withdrawn. The OK hand's track is held
+  // (as the run loop does in a hold-to-run motion) from 2.5 s. A frame in which the detector cannot
+  // see that hand (everything outside the hand's crop painted over with the frame's mean colour)
+  // still estimates it, from its keypoints in the frame before, with its track; a frame the
+  // detector sees it in does not add a second one; once the OK has gone no held crop is OK and the
+  // held crops end.
+  GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("ok_hold?seed=3", 2));
+  PipelineOptions po;
+  po.models_dir = ModelsDir();
+  ASSERT_TRUE(po.held_crops);  // the default
+  // The hand alone in a painted frame still scores 0.36-0.42 with the detector, on the hold 0.5-0.7:
+  // a threshold between the two makes the painted frames the detector's misses.
+  po.detector_threshold = 0.45f;
+  GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+  GPOS_ASSERT_OK(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
+  std::map<int64_t, int> ok_ids;
+  std::optional<int64_t> held;
+  std::optional<Box2d> last_box;  // the held hand's keypoint box in the last frame
+  int held_crops = 0, painted = 0, painted_held = 0, painted_ok = 0, late_held = 0, late_frames = 0, last_ok_frame = -1;
+  bool ok_gone = false;
+  while (true) {
+    GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
+    if (!f) break;
+    const double t = f->timestamp.seconds();
+    if (t < 2.0) continue;
+    if (t > 7.5) break;
+    bool truth_ok = false;
+    if (auto tr = src->TruthForLastFrame())
+      for (const Json& h : (*tr)["hands"]) truth_ok = truth_ok || h.value("is_ok", false);
+    if (truth_ok) last_ok_frame = static_cast<int>(f->id);
+    ok_gone = !truth_ok && last_ok_frame >= 0 && f->id > last_ok_frame + 15;  // 0.5 s after the OK
+    if (!held && t >= 2.5) {
+      int most = 0;
+      for (const auto& [id, n] : ok_ids)
+        if (n > most) most = n, held = id;
+      ASSERT_TRUE(held) << "no OK hand in 2.0-2.5 s";
+      pipe->SetHeldTrack(held);
+      ASSERT_EQ(pipe->held_track(), held);
+    }
+    const bool paint = held && last_box && t >= 3.0 && t < 3.5 && (f->id % 3) == 0;
+    if (paint) {  // the detector's view: only the held hand's crop is left
+      const cv::Scalar mean = cv::mean(f->color);
+      cv::Mat painted_color(f->color.size(), f->color.type(), mean);
+      const Box2d b = *last_box;
+      const double pad = 0.25 * std::max(b.width(), b.height());
+      const cv::Rect roi = cv::Rect(cv::Point(int(b.x0 - pad), int(b.y0 - pad)), cv::Point(int(b.x1 + pad), int(b.y1 + pad))) &
+                           cv::Rect(0, 0, f->color.cols, f->color.rows);
+      f->color(roi).copyTo(painted_color(roi));
+      f->color = painted_color;
+      ++painted;
+    }
+    GPOS_ASSERT_OK_AND_ASSIGN(FrameResult r, pipe->Process(*f));
+    std::map<int64_t, int> per_track;
+    bool seen_held = false;
+    for (const HandResult& h : r.hands) {
+      ++per_track[h.track_id];
+      if (h.held_crop) {
+        ++held_crops;
+        EXPECT_TRUE(held) << "frame " << f->id;
+        EXPECT_EQ(h.track_id, held.value_or(-1)) << "frame " << f->id;
+        EXPECT_TRUE(h.technician && h.estimated && h.det.weak) << "frame " << f->id;
+        EXPECT_EQ(h.det.score, 0.f);
+        if (ok_gone) {
+          EXPECT_FALSE(h.ok) << "frame " << f->id << ": a held crop OK after the OK had gone";
+          ++late_held;
+        }
+        painted_held += paint;
+        painted_ok += paint && h.ok;
+      }
+      if (held && h.track_id == *held && h.estimated) {
+        seen_held = true;
+        last_box = BoundingBox(std::vector<Vec2d>(h.est.keypoints_frame_px.begin(), h.est.keypoints_frame_px.end()));
+      }
+    }
+    for (const auto& [id, n] : per_track) EXPECT_EQ(n, 1) << "track " << id << " twice in frame " << f->id;
+    if (!held && r.best_hand >= 0 && r.hands[r.best_hand].ok) ++ok_ids[r.hands[r.best_hand].track_id];
+    if (!seen_held) last_box.reset();
+    late_frames += ok_gone;
+  }
+  ASSERT_GE(painted, 4);
+  EXPECT_GE(painted_held, painted * 3 / 4) << "of " << painted << " frames without the hand's surroundings";
+  EXPECT_GE(painted_ok, painted_held * 3 / 4) << "held crops of the held OK that were OK";
+  ASSERT_GE(late_frames, 15);
+  EXPECT_LE(late_held, 2) << "held crops after the OK had gone";
+  pipe->SetHeldTrack(std::nullopt);
+  EXPECT_FALSE(pipe->held_track());
+  PipelineOptions bad;
+  bad.models_dir = ModelsDir();
+  bad.held_max_drift = 0;
+  EXPECT_THAT(Pipeline::Create(bad).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("held max drift")));
+  bad.held_max_drift = 0.5;
+  bad.held_min_ok = 1.5;
+  EXPECT_THAT(Pipeline::Create(bad).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("held min OK")));
+}
+
 TEST_F(PipelineIntegrationTest, MissingDepthOrCalibrationGivesAFlaggedNoTarget) {
   GPOS_ASSERT_OK_AND_ASSIGN(data::BenchmarkSet set, data::ReadTwinBenchmark(bench_dir()));
   PipelineOptions po;
