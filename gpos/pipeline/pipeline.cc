@@ -130,6 +130,8 @@ Status PipelineOptions::Validate() const {
                                 std::to_string(dedup_min_iou));
   if (!(held_min_ok > 0 && held_min_ok < 1))
     return InvalidArgumentError("pipeline: held min OK must be in (0, 1), got " + std::to_string(held_min_ok));
+  if (held_max_low < 1)
+    return InvalidArgumentError("pipeline: held max low must be >= 1, got " + std::to_string(held_max_low));
   if (!(held_max_drift > 0 && held_max_drift <= 2))
     return InvalidArgumentError("pipeline: held max drift must be in (0, 2] crop sides, got " +
                                 std::to_string(held_max_drift));
@@ -235,7 +237,7 @@ struct Pipeline::Impl {
   std::optional<int64_t> held_track;
   std::optional<RefinedCrop> held_crop;
   std::optional<Box2d> held_anchor;
-  double held_last_ok = 0;  // the held track's last estimate's OK probability
+  int held_low = 0;  // the held track's estimates in a row under held_min_ok
 
   void Localize(const Frame& frame, HandResult* h) const;
 };
@@ -344,6 +346,7 @@ void Pipeline::Reset() {
   impl_->held_track.reset();  // its track is gone
   impl_->held_crop.reset();
   impl_->held_anchor.reset();
+  impl_->held_low = 0;
 }
 
 void Pipeline::SetHeldTrack(std::optional<int64_t> track_id) {
@@ -352,7 +355,7 @@ void Pipeline::SetHeldTrack(std::optional<int64_t> track_id) {
   I.held_track = track_id;
   I.held_crop.reset();
   I.held_anchor.reset();
-  I.held_last_ok = 0;
+  I.held_low = 0;
 }
 
 std::optional<int64_t> Pipeline::held_track() const { return impl_->held_track; }
@@ -422,7 +425,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     const Box2d& a = *I.held_anchor;
     const double drift = (I.held_crop->box.center() - a.center()).norm();
     if (t && !served && !t->is_patient && t->consecutive_misses <= I.o.continue_max_missed &&
-        I.held_last_ok >= I.o.held_min_ok &&
+        I.held_low < I.o.held_max_low &&
         drift <= I.o.held_max_drift * std::max(a.width(), a.height())) {
       HandResult h;
       h.det.category = 1;
@@ -583,7 +586,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
           const RefinedCrop rc = RefinedCropFromKeypoints(h.est.keypoints_frame_px, frame, I.camera);
           if (rc.box.area() <= 0) continue;
           I.held_crop = rc;
-          I.held_last_ok = h.est.ok_prob;
+          I.held_low = h.est.ok_prob >= I.o.held_min_ok ? 0 : I.held_low + 1;
           if (!I.held_anchor) I.held_anchor = rc.box;
         }
   } else {

@@ -121,12 +121,14 @@ struct PipelineOptions {
   // continues the held track only (never starts one, never confirms: the workflow holds a track
   // after confirmation only), and not once its crop has drifted from where the hold began by more
   // than held_max_drift x that crop's side (the hand has moved: no held crop, the enable goes with
-  // the OK), nor once the held track's last estimate scored under held_min_ok (the OK has gone: a
-  // withdrawn hand leaves one crop of the scene, scored not OK, and the track then ends as any
-  // track does; the workflow's enable is lost on that score as before).
+  // the OK), nor once the held track's last held_max_low estimates in a row scored under
+  // held_min_ok (the OK has gone: a withdrawn hand leaves crops of the scene, scored not OK, and
+  // the track then ends as any track does; the workflow's enable is lost on those scores before,
+  // after enable_max_gap_s; a single low frame of a held OK does not end it).
   bool held_crops = true;
   double held_max_drift = 0.5;
   double held_min_ok = 0.25;  // the workflow's enable_ok_threshold by default
+  int held_max_low = 3;       // the workflow's max_gap_frames + 1 by default
   TrackerOptions tracker;
   Status Validate() const;
 };
