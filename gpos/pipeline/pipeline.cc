@@ -421,7 +421,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     bool served = false;
     if (t)
       for (const HandResult& h : r.hands)
-        if (IoU(h.det.box, t->box) >= I.o.continue_min_iou) served = true;  // the patient's too: never overridden
+        if (h.technician && IoU(h.det.box, t->box) >= I.o.continue_min_iou) served = true;
     const Box2d& a = *I.held_anchor;
     const double drift = (I.held_crop->box.center() - a.center()).norm();
     if (t && !served && !t->is_patient && t->consecutive_misses <= I.o.continue_max_missed &&

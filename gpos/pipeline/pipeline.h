@@ -112,8 +112,7 @@ struct PipelineOptions {
   int continue_max_missed = 2;
   // Held crops (hold-to-run, SAFETY.md rule 14): while the run loop holds a track (SetHeldTrack:
   // the confirming hand, in the warning and the motion of a hold-mode request), a frame in which no
-  // detected hand overlaps that track's last box (IoU >= continue_min_iou; a hand the detector
-  // marks the patient's there counts: its label is never overridden) still estimates that
+  // technician hand overlaps that track's last box (IoU >= continue_min_iou) still estimates that
   // hand, from a crop cut from its keypoints in the last frame it was estimated (their box and
   // angle, as refine_crops: MediaPipe's region of interest from the previous landmarks), and the
   // hand models decide OK or not as on any crop. The hand is held still while the table moves under
