@@ -180,7 +180,11 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     if (!cal_accepted.ok()) std::cerr << "warning: " << cal_accepted.message() << ": nothing will move\n";
     cal = std::move(c);
   }
-  GPOS_ASSIGN_OR_RETURN(std::unique_ptr<pipeline::Pipeline> pipe, pipeline::Pipeline::Create(a.p));
+  // Held crops end where the workflow's hold-to-run enable does: the same score and frame count.
+  pipeline::PipelineOptions po = a.p;
+  po.held_min_ok = a.confirmation.enable_ok_threshold;
+  po.held_max_low = a.confirmation.max_gap_frames + 1;
+  GPOS_ASSIGN_OR_RETURN(std::unique_ptr<pipeline::Pipeline> pipe, pipeline::Pipeline::Create(po));
   if (cal)
     GPOS_RETURN_IF_ERROR(pipe->SetCalibration(cal->camera, cal->T_scanner_camera));
   else

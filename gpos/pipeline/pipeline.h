@@ -127,8 +127,8 @@ struct PipelineOptions {
   // after enable_max_gap_s; a single low frame of a held OK does not end it).
   bool held_crops = true;
   double held_max_drift = 0.5;
-  double held_min_ok = 0.25;  // the workflow's enable_ok_threshold by default
-  int held_max_low = 3;       // the workflow's max_gap_frames + 1 by default
+  double held_min_ok = 0.25;  // the run loop sets the workflow's enable_ok_threshold
+  int held_max_low = 3;       // the run loop sets the workflow's max_gap_frames + 1
   TrackerOptions tracker;
   Status Validate() const;
 };
