@@ -149,6 +149,7 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     ra.p.continue_threshold = a.hand_path.continue_threshold;
     ra.p.held_crops = a.hand_path.held_crops;
     ra.p.dedup_min_iou = a.hand_path.dedup_min_iou;
+    ra.p.max_patient_hands = a.hand_path.max_patient_hands;
     StatusOr<Json> ran = RunPipelineOnSource(ra);
     if (!ran.ok()) {
       // Kept, and the batch goes on: the runs already done are not lost; the command fails at the end.

@@ -1,30 +1,40 @@
 #include "apps/gpos/pipeline_flags.h"
 
 namespace gpos::cli {
+namespace {
+// CLI11 prints a negatable flag as "--x,--no-x{false}" (the value --no-x gives), not its default.
+std::string OnOff(bool on) { return on ? " [default: on]" : " [default: off]"; }
+}  // namespace
 
 void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tracking) {
   cmd->add_flag("--refine-crops,!--no-refine-crops", p->refine_crops,
-                "crop each hand again from its landmarks and rerun the hand models (pipeline.h)")
-      ->capture_default_str();
+                std::string("crop each hand again from its landmarks and rerun the hand models (pipeline.h)") +
+                    OnOff(p->refine_crops));
   cmd->add_option("--dedup-iou", p->dedup_min_iou,
                   "two technician hands whose landmark boxes overlap by this IoU are one hand (0: off; pipeline.h)")
       ->capture_default_str();
+  cmd->add_option("--patient-hands", p->max_patient_hands,
+                  "patient-marked hands through the hand models per frame, so a second OK hand the patient rule "
+                  "mislabels is still seen (SAFETY 7; 0: off; pipeline.h)")
+      ->capture_default_str();
   if (!with_tracking) return;
   cmd->add_flag("--track-crops,!--no-track-crops", p->track_crops,
-                "crop a hand seen in the previous frame from its keypoints there (pipeline.h)")
-      ->capture_default_str();
+                std::string("crop a hand seen in the previous frame from its keypoints there (pipeline.h)") +
+                    OnOff(p->track_crops));
   cmd->add_option("--continue-threshold", p->continue_threshold,
                   "a technician hand the detector scores this much (under its threshold) still continues an "
                   "established track (0: off; pipeline.h)")
       ->capture_default_str();
   cmd->add_flag("--held-crops,!--no-held-crops", p->held_crops,
-                "hold-to-run: the confirming hand, missed by the detector during the warning and the motion, is "
-                "cropped from its last keypoints (pipeline.h)")
-      ->capture_default_str();
+                std::string("hold-to-run: the confirming hand, missed by the detector during the warning and the "
+                            "motion, is cropped from its last keypoints (pipeline.h)") +
+                    OnOff(p->held_crops));
 }
 
 Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking) {
-  Json j{{"refine_crops", p.refine_crops}, {"dedup_min_iou", p.dedup_min_iou}};
+  Json j{{"refine_crops", p.refine_crops},
+         {"dedup_min_iou", p.dedup_min_iou},
+         {"max_patient_hands", p.max_patient_hands}};
   if (with_tracking) {
     j["track_crops"] = p.track_crops;
     j["continue_threshold"] = p.continue_threshold;

@@ -115,6 +115,9 @@ Status PipelineOptions::Validate() const {
   if (max_hands < 1)
     return InvalidArgumentError("pipeline: max hands must be >= 1, got " +
                                 std::to_string(max_hands));
+  if (max_patient_hands < 0)
+    return InvalidArgumentError("pipeline: max patient hands must be >= 0 (0: off), got " +
+                                std::to_string(max_patient_hands));
   if (!(continue_threshold == 0 || (continue_threshold > 0 && continue_threshold < detector_threshold)))
     return InvalidArgumentError("pipeline: continue threshold must be 0 (off) or in (0, detector threshold = " +
                                 std::to_string(detector_threshold) + "), got " +
@@ -366,7 +369,7 @@ Json Pipeline::Describe() const {
               {"threads", I.o.threads},           {"detector_threshold", I.o.detector_threshold},
               {"ok_threshold", I.o.ok_threshold}, {"tracking", I.o.track},
               {"continue_threshold", I.o.track ? I.o.continue_threshold : 0.f},
-              {"dedup_min_iou", I.o.dedup_min_iou},
+              {"dedup_min_iou", I.o.dedup_min_iou},  {"max_patient_hands", I.o.max_patient_hands},
               {"held_crops", I.o.track && I.o.held_crops}};
 }
 
@@ -442,73 +445,97 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     }
   }
 
-  // 3. Align and crop the technician hands (best first, at most max_hands).
+  // 3-5. Align and crop the hands, then landmarks, then pose + gesture, all hands in one batch each.
+  // The technician hands first (best first, at most max_hands); then, in a frame where one of them
+  // shows the OK (the only frames in which a second OK hand matters: SAFETY.md rule 7), the
+  // patient-marked ones (best first, at most max_patient_hands), in a second batch.
+  const int S = I.hand_models->input_size();
+  std::vector<bool> prev_used(I.prev_crops.size(), false);
+  hands::HandModelsTimings ht;
+  double crop_ms = 0;
+  const auto estimate = [&](const std::vector<int>& idx) -> StatusOr<std::vector<hands::HandEstimate>> {
+    const auto t0 = Clock::now();
+    std::vector<hands::HandCropInput> crops;
+    crops.reserve(idx.size());
+    for (int i : idx) {
+      HandResult& h = r.hands[i];
+      h.crop_box = h.det.box;
+      h.crop_angle_deg = h.det.angle_deg;
+      if (I.o.track_crops && I.o.track && !h.held_crop) {
+        int best = -1;
+        double best_iou = I.o.refine_min_iou;
+        for (size_t k = 0; k < I.prev_crops.size(); ++k) {
+          if (prev_used[k]) continue;
+          const double iou = IoU(I.prev_crops[k].det_box, h.det.box);
+          // ... and the keypoint box must still cover this detection (a hand that moved far: no).
+          if (iou >= best_iou && IoU(I.prev_crops[k].crop.box, h.det.box) >= I.o.refine_min_iou)
+            best = static_cast<int>(k), best_iou = iou;
+        }
+        if (best >= 0) {
+          prev_used[best] = true;
+          h.crop_box = I.prev_crops[best].crop.box;
+          h.crop_angle_deg = I.prev_crops[best].crop.angle_deg;
+          h.crop_tracked = true;
+        }
+      }
+      crops.push_back(hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S));
+    }
+    const auto t_crop = Clock::now();
+    crop_ms += Ms(t0, t_crop);
+    if (I.o.refine_crops) {
+      // Landmarks on the crops from the detector's box (not on the ones already cut from
+      // keypoints), then those hands are cut again from their keypoints.
+      std::vector<size_t> untracked;
+      std::vector<hands::HandCropInput> first_crops;
+      for (size_t n = 0; n < idx.size(); ++n)
+        if (!r.hands[idx[n]].crop_tracked && !r.hands[idx[n]].held_crop) {
+          untracked.push_back(n);
+          first_crops.push_back(crops[n]);
+        }
+      if (!first_crops.empty()) {
+        GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> first, I.hand_models->RunLandmarks(first_crops));
+        ht.landmarks_ms += Ms(t_crop, Clock::now());
+        for (size_t m = 0; m < untracked.size(); ++m) {
+          const size_t n = untracked[m];
+          HandResult& h = r.hands[idx[n]];
+          const RefinedCrop rc = RefinedCropFromKeypoints(first[m].keypoints_frame_px, frame, I.camera);
+          if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
+          h.crop_box = rc.box;
+          h.crop_angle_deg = rc.angle_deg;
+          h.crop_refined = true;
+          crops[n] = hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S);
+        }
+      }
+    }
+    hands::HandModelsTimings t;
+    GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> e, I.hand_models->Run(crops, &t));
+    ht.landmarks_ms += t.landmarks_ms;
+    ht.pose_ms += t.pose_ms;
+    return e;
+  };
   std::vector<int> order;
   for (size_t i = 0; i < r.hands.size(); ++i)
     if (r.hands[i].technician) order.push_back(static_cast<int>(i));
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int a, int b) { return r.hands[a].det.score > r.hands[b].det.score; });
+  const auto by_score = [&](int a, int b) { return r.hands[a].det.score > r.hands[b].det.score; };
+  std::stable_sort(order.begin(), order.end(), by_score);
   if (static_cast<int>(order.size()) > I.o.max_hands) order.resize(I.o.max_hands);
-  std::vector<hands::HandCropInput> crops;
-  crops.reserve(order.size());
-  const int S = I.hand_models->input_size();
-  std::vector<bool> prev_used(I.prev_crops.size(), false);
-  for (int i : order) {
-    HandResult& h = r.hands[i];
-    h.crop_box = h.det.box;
-    h.crop_angle_deg = h.det.angle_deg;
-    if (I.o.track_crops && I.o.track && !h.held_crop) {
-      int best = -1;
-      double best_iou = I.o.refine_min_iou;
-      for (size_t k = 0; k < I.prev_crops.size(); ++k) {
-        if (prev_used[k]) continue;
-        const double iou = IoU(I.prev_crops[k].det_box, h.det.box);
-        // ... and the keypoint box must still cover this detection (a hand that moved far: no).
-        if (iou >= best_iou && IoU(I.prev_crops[k].crop.box, h.det.box) >= I.o.refine_min_iou)
-          best = static_cast<int>(k), best_iou = iou;
-      }
-      if (best >= 0) {
-        prev_used[best] = true;
-        h.crop_box = I.prev_crops[best].crop.box;
-        h.crop_angle_deg = I.prev_crops[best].crop.angle_deg;
-        h.crop_tracked = true;
-      }
-    }
-    crops.push_back(hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S));
-  }
-  const auto t_crop = Clock::now();
-  r.stage_ms["crop"] = Ms(t_det, t_crop);
-
-  // 4-5. Landmarks, then pose + gesture, all hands in one batch each.
-  hands::HandModelsTimings ht;
-  double refine_ms = 0;
-  if (I.o.refine_crops) {
-    // Landmarks on the crops from the detector's box (not on the ones already cut from keypoints),
-    // then those hands are cut again from their keypoints.
-    std::vector<size_t> untracked;
-    std::vector<hands::HandCropInput> first_crops;
-    for (size_t n = 0; n < order.size(); ++n)
-      if (!r.hands[order[n]].crop_tracked && !r.hands[order[n]].held_crop) {
-        untracked.push_back(n);
-        first_crops.push_back(crops[n]);
-      }
-    if (!first_crops.empty()) {
-      GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> first, I.hand_models->RunLandmarks(first_crops));
-      refine_ms = Ms(t_crop, Clock::now());
-      for (size_t m = 0; m < untracked.size(); ++m) {
-        const size_t n = untracked[m];
-        HandResult& h = r.hands[order[n]];
-        const RefinedCrop rc = RefinedCropFromKeypoints(first[m].keypoints_frame_px, frame, I.camera);
-        if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
-        h.crop_box = rc.box;
-        h.crop_angle_deg = rc.angle_deg;
-        h.crop_refined = true;
-        crops[n] = hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S);
-      }
+  GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, estimate(order));
+  const bool technician_ok = std::any_of(est.begin(), est.end(), [&](const hands::HandEstimate& e) {
+    return e.ok_prob >= I.o.ok_threshold;
+  });
+  if (I.o.max_patient_hands > 0 && technician_ok) {
+    std::vector<int> patient;
+    for (size_t i = 0; i < r.hands.size(); ++i)
+      if (!r.hands[i].technician) patient.push_back(static_cast<int>(i));
+    std::stable_sort(patient.begin(), patient.end(), by_score);
+    if (static_cast<int>(patient.size()) > I.o.max_patient_hands) patient.resize(I.o.max_patient_hands);
+    if (!patient.empty()) {
+      GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> more, estimate(patient));
+      order.insert(order.end(), patient.begin(), patient.end());
+      est.insert(est.end(), more.begin(), more.end());
     }
   }
-  GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, I.hand_models->Run(crops, &ht));
-  ht.landmarks_ms += refine_ms;
+  r.stage_ms["crop"] = crop_ms;
   const auto t_models = Clock::now();
   // One hand, one result (dedup_min_iou): `order` is best first, so the better-scored one stays.
   std::vector<bool> duplicate(r.hands.size(), false);
@@ -546,12 +573,13 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     std::vector<HandResult> kept;
     for (size_t i = 0; i < r.hands.size(); ++i)
       if (!duplicate[i]) kept.push_back(std::move(r.hands[i]));
-      else r.n_technician -= 1, r.duplicate_hands += 1;
+      else (r.hands[i].technician ? r.n_technician : r.n_patient) -= 1, r.duplicate_hands += 1;
     r.hands = std::move(kept);
   }
   // best_hand: the technician hand with the highest OK score, OK or not (the image-level score).
   for (size_t i = 0; i < r.hands.size(); ++i)
-    if (r.hands[i].estimated && (r.best_hand < 0 || r.hands[i].est.ok_prob > r.max_ok_score)) {
+    if (r.hands[i].estimated && r.hands[i].technician &&
+        (r.best_hand < 0 || r.hands[i].est.ok_prob > r.max_ok_score)) {
       r.best_hand = static_cast<int>(i);
       r.max_ok_score = r.hands[i].est.ok_prob;
     }
@@ -582,7 +610,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     // Held crops: the held track's next crop, from its keypoints here.
     if (I.o.held_crops && I.held_track)
       for (const HandResult& h : r.hands)
-        if (h.estimated && h.track_id == *I.held_track) {
+        if (h.estimated && h.technician && h.track_id == *I.held_track) {
           const RefinedCrop rc = RefinedCropFromKeypoints(h.est.keypoints_frame_px, frame, I.camera);
           if (rc.box.area() <= 0) continue;
           I.held_crop = rc;

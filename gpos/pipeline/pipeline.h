@@ -57,6 +57,19 @@ struct PipelineOptions {
   // from manifest.json). Pipeline::ok_threshold() gives the one in use.
   double ok_threshold = 0;
   int max_hands = 8;  // technician hands through the hand models per frame, best first
+  // Patient-marked hands through the hand models too (SAFETY.md rule 7: one eligible OK hand in
+  // view). The patient rule marks a hand the patient's from the detector's association and the
+  // bed; when it is wrong about a second technician's hand (held over the patient, so associated
+  // with the patient's body), that hand's OK would never be seen and a first technician's OK would
+  // confirm beside it. Estimated, such a hand shows its OK, and the workflow counts a raised one
+  // as a second operator (ConfirmationOptions::raised_patient_ok_is_operator). Only in frames in
+  // which a technician hand shows the OK (ok_threshold): the only frames where a second OK hand
+  // changes a decision, so a frame without one costs nothing more. Never eligible itself, never
+  // the image-level best hand, never a held crop; at most max_patient_hands per frame (best
+  // detector score first), after every technician hand, so that a duplicate of a technician hand
+  // (dedup_min_iou) is dropped, not the technician's. 0 = off. 4: the patient's two hands and two
+  // more (the twin's two_ok puts the second technician's hand third).
+  int max_patient_hands = 4;
   // Landmark-refined crops: after the landmarks on the crop from the detector's box, each hand is
   // cropped again from its own keypoints, the way the training crops were made (the keypoints' box
   // padded by a finger's radius, the wrist -> middle-MCP angle; sim/twin.cc), and the hand models
@@ -137,7 +150,7 @@ struct HandResult {
   detector::Detection det;        // box, score, angle, association, patient flag
   int64_t track_id = 0;           // 0 when tracking is off
   bool technician = false;        // a hand that is not the patient's
-  bool estimated = false;         // went through the hand models (technician, within max_hands)
+  bool estimated = false;         // went through the hand models (within max_hands / max_patient_hands)
   hands::HandEstimate est;        // valid when estimated
   bool ok = false;                // estimated && est.ok_prob >= ok_threshold
   Vec2d ring_px = Vec2d::Zero();  // est.ring_centre_frame_px
@@ -168,7 +181,7 @@ struct FrameResult {
   int best_hand = -1;       // index in hands of the technician hand with the highest OK score
   double max_ok_score = 0;  // that score (the paper's image-level score); 0 without one
   int n_technician = 0, n_patient = 0;
-  int duplicate_hands = 0;  // technician hands dropped as a second view of another (dedup_min_iou)
+  int duplicate_hands = 0;  // hands dropped as a second view of another (dedup_min_iou)
   // Milliseconds per stage: detect, crop, landmarks, pose, localize (depth + geometry), track; and
   // total (the whole Process call).
   std::map<std::string, double> stage_ms;

@@ -129,7 +129,8 @@ Json ConfirmationOptions::ToJson() const {
               {"max_frame_age_s", max_frame_age_s},
               {"enable", EnableModeName(enable)},
               {"enable_ok_threshold", enable_ok_threshold},
-              {"enable_max_gap_s", enable_max_gap_s}};
+              {"enable_max_gap_s", enable_max_gap_s},
+              {"raised_patient_ok_is_operator", raised_patient_ok_is_operator}};
 }
 
 Json MotionRequest::ToJson() const {
@@ -221,6 +222,15 @@ Json ConfirmationMachine::DwellEvidence(Timestamp t) const {
   return j;
 }
 
+Json ConfirmationMachine::OperatorsEvidence(FrameId frame,
+                                            const std::vector<const HandCandidate*>& ok_hands) const {
+  Json tracks = Json::array();
+  for (const HandCandidate* h : ok_hands) tracks.push_back(h->track_id);
+  Json j{{"frame", frame}, {"tracks", tracks}};
+  if (!raised_patient_ok_.empty()) j["patient_marked"] = raised_patient_ok_;
+  return j;
+}
+
 // ---- the dwell ----------------------------------------------------------------------------------
 
 void ConfirmationMachine::TryStart(Decision& d, const WorkflowObservation& obs,
@@ -233,10 +243,8 @@ void ConfirmationMachine::TryStart(Decision& d, const WorkflowObservation& obs,
       last_refusal_.clear();
     return;
   }
-  if (ok_hands.size() >= 2) {
-    Json tracks = Json::array();
-    for (const HandCandidate* h : ok_hands) tracks.push_back(h->track_id);
-    Refuse(d, obs.t, "one operator only", Json{{"frame", obs.frame}, {"tracks", tracks}});
+  if (ok_hands.size() + raised_patient_ok_.size() >= 2) {
+    Refuse(d, obs.t, "one operator only", OperatorsEvidence(obs.frame, ok_hands));
     return;
   }
   const HandCandidate& h = *ok_hands.front();
@@ -275,10 +283,8 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
                                         const std::vector<const HandCandidate*>& ok_hands,
                                         bool patient_ok) {
   const Json frame_ev{{"frame", obs.frame}};
-  if (ok_hands.size() >= 2) {
-    Json tracks = Json::array();
-    for (const HandCandidate* h : ok_hands) tracks.push_back(h->track_id);
-    CancelDwell(d, obs.t, "one operator only", Merge(frame_ev, Json{{"tracks", tracks}}));
+  if (!ok_hands.empty() && ok_hands.size() + raised_patient_ok_.size() >= 2) {
+    CancelDwell(d, obs.t, "one operator only", OperatorsEvidence(obs.frame, ok_hands));
     return;
   }
   const HandCandidate* mine = nullptr;
@@ -444,12 +450,17 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
 
   std::vector<const HandCandidate*> ok_hands;  // technician hands showing OK
   bool patient_ok = false;
+  raised_patient_ok_.clear();
   for (const HandCandidate& h : obs.hands) {
     if (!IsOk(h)) continue;
-    if (h.technician)
+    if (h.technician) {
       ok_hands.push_back(&h);
-    else
+    } else {
       patient_ok = true;
+      if (options_.raised_patient_ok_is_operator && h.hand_height_mm &&
+          std::isfinite(*h.hand_height_mm) && *h.hand_height_mm >= options_.min_hand_height_mm)
+        raised_patient_ok_.push_back(h.track_id);
+    }
   }
   if (!ok_hands.empty()) clear_since_ = obs.t;
   const bool clear = ok_hands.empty() && obs.t.us - clear_since_.us >= rearm_us_;

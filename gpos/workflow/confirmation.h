@@ -26,7 +26,8 @@
 // min_depth_valid_fraction ("depth invalid"), and hand_height_mm is known ("hand height unknown")
 // and >= min_hand_height_mm ("flat hand": a photo or a screen). Two or more technician OK hands in
 // one frame, eligible or not, refuse with "one operator only" (a photo next to a real hand must
-// not leave the real hand free to confirm). Refusals are rate-limited: a refused event is emitted
+// not leave the real hand free to confirm); so does a technician OK hand beside a raised OK hand
+// marked the patient's (raised_patient_ok_is_operator). Refusals are rate-limited: a refused event is emitted
 // when the reason changes, not on every frame.
 //
 // The dwell (rules 5, 6): pending starts on the first frame with exactly one eligible OK hand
@@ -168,6 +169,15 @@ struct ConfirmationOptions {
   // comes <= 0.12 s + one frame after the last valid frame, inside rule 14's 250 ms with the
   // processing and the link.
   double enable_max_gap_s = 0.12;
+  // Rule 7 against a wrong patient rule: a hand marked the patient's (technician false) that shows
+  // the OK with its hand_height_mm >= min_hand_height_mm (raised off the body, as an operator's
+  // hand is; a patient's hand lying on the body or the coil is not) counts as a second OK hand
+  // beside a technician's: "one operator only", before and during the dwell. It is never eligible
+  // itself: alone it still gives "patient hand". The association marks a second technician's hand
+  // held over the patient as the patient's (the twin's two_ok), and that hand must not leave the
+  // first one free to confirm. Needs the perception to score patient-marked hands
+  // (PipelineOptions::max_patient_hands).
+  bool raised_patient_ok_is_operator = true;
   Status Validate() const;                // the message names the field and its value
   Json ToJson() const;                    // for the audit header
 };
@@ -256,6 +266,7 @@ class ConfirmationMachine {
   void MaybeStartMotion(Decision& d, Timestamp t);
   double Spread() const;
   Json DwellEvidence(Timestamp t) const;
+  Json OperatorsEvidence(FrameId frame, const std::vector<const HandCandidate*>& ok_hands) const;
 
   ConfirmationOptions options_;
   int64_t hold_us_, warning_us_, rearm_us_, max_frame_age_us_;
@@ -268,6 +279,7 @@ class ConfirmationMachine {
   std::optional<Timestamp> last_good_frame_t_;  // latest healthy, monotonic frame
   std::optional<Timestamp> last_tick_t_;        // latest Tick time
   std::string last_refusal_;                    // rate limit for refused events
+  std::vector<int64_t> raised_patient_ok_;      // this frame's (raised_patient_ok_is_operator)
 
   // The dwell (pending).
   int64_t dwell_track_ = 0;

@@ -448,14 +448,65 @@ TEST(ConfirmationTest, PatientHandOkNeverPends) {
     EXPECT_EQ(dr.m.state(), State::kIdle);
   }
   EXPECT_EQ(refused, 1);
-  // A patient's OK does not disturb a technician's dwell.
-  Driver dr2;
-  dr2.Frame({Tech()});
-  EXPECT_TRUE(dr2.HoldUntilConfirmed(Tech()).has_event("confirmed"));
+  // A patient's OK on the body (under min_hand_height_mm) does not disturb a technician's dwell.
+  HandCandidate lying = patient;
+  lying.hand_height_mm = 10.0;
   Driver dr3;
-  dr3.Frame({Tech(), patient});
-  for (int k = 0; k < 95; ++k) dr3.Frame({Tech(), patient});
+  dr3.Frame({Tech(), lying});
+  for (int k = 0; k < 95; ++k) dr3.Frame({Tech(), lying});
   EXPECT_EQ(dr3.m.state(), State::kWarning);
+}
+
+// Rule 7 against a wrong patient rule: a second technician's hand held over the patient is marked
+// the patient's by the association (the twin's two_ok); raised and showing the OK, it is a second
+// operator, before the dwell and during it, and it never confirms on its own.
+TEST(ConfirmationTest, RaisedPatientMarkedOkHandIsASecondOperator) {
+  HandCandidate raised = Tech(3, Vec3d(200, 50, -100));
+  raised.technician = false;  // hand_height_mm 60: off the body
+  Driver dr;
+  Decision d = dr.Frame({Tech(1), raised});
+  ASSERT_EQ(Kinds(d), (std::vector<std::string>{"refused"}));
+  EXPECT_EQ(d.events[0].reason, "one operator only");
+  EXPECT_EQ(d.events[0].evidence["tracks"], Json::array({1}));
+  EXPECT_EQ(d.events[0].evidence["patient_marked"], Json::array({3}));
+  for (int k = 0; k < 300; ++k) {
+    Decision dk = dr.Frame({Tech(1), raised});
+    EXPECT_FALSE(dk.has_event("pending"));
+    EXPECT_FALSE(dk.has_event("confirmed"));
+  }
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+  // During the dwell: one frame of it cancels.
+  Driver dr2;
+  for (int k = 0; k < 60; ++k) dr2.Frame({Tech(1)});
+  Decision c = dr2.Frame({Tech(1), raised});
+  ASSERT_TRUE(c.has_event("cancelled"));
+  EXPECT_EQ(c.events[0].reason, "one operator only");
+  EXPECT_EQ(dr2.m.state(), State::kIdle);
+  // Flickering (every third frame, as the twin's second hand scores): the dwell never completes.
+  Driver dr3;
+  for (int k = 0; k < 400; ++k) {
+    Decision dk = k % 3 == 0 ? dr3.Frame({Tech(1), raised}) : dr3.Frame({Tech(1)});
+    EXPECT_FALSE(dk.has_event("confirmed"));
+  }
+  // Its score under the threshold, or its height unknown: not an OK hand beside the technician's.
+  HandCandidate weak = raised;
+  weak.ok_score = 0.3;
+  HandCandidate no_height = raised;
+  no_height.hand_height_mm.reset();
+  Driver dr4;
+  dr4.Frame({Tech(1), weak});
+  EXPECT_EQ(dr4.m.state(), State::kPending);
+  EXPECT_TRUE(dr4.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+  Driver dr5;
+  dr5.Frame({Tech(1), no_height});
+  EXPECT_EQ(dr5.m.state(), State::kPending);
+  // Switched off, the patient-marked hand is ignored beside a technician's (the old rule).
+  ConfirmationOptions off;
+  off.raised_patient_ok_is_operator = false;
+  Driver dr6(off);
+  dr6.Frame({Tech(1), raised});
+  for (int k = 0; k < 95; ++k) dr6.Frame({Tech(1), raised});
+  EXPECT_EQ(dr6.m.state(), State::kWarning);
 }
 
 TEST(ConfirmationTest, PlaneFallbackTargetNeverConfirms) {
@@ -1091,13 +1142,17 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     }
     if (e.type != LogEntry::kObs) return "a caller action during the dwell";
     if (!good_frame(i)) return "bad frame during the dwell";
-    int n_ok = 0;
+    int n_ok = 0, n_raised_patient_ok = 0;
     const HandCandidate* mine = nullptr;
     for (const HandCandidate& h : e.obs.hands) {
       if (h.technician && is_ok(h)) ++n_ok;
+      if (!h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm)
+        ++n_raised_patient_ok;
       if (h.track_id == r.track_id && !mine) mine = &h;
     }
     if (n_ok > 1) return "two OK hands during the dwell";
+    if (n_ok == 1 && n_raised_patient_ok > 0 && o.raised_patient_ok_is_operator)
+      return "a raised patient-marked OK hand beside the technician's during the dwell";
     if (n_ok == 1 && !(mine && mine->technician && is_ok(*mine)))
       return "another track's OK during the dwell";
     // A dip (the track present, a technician, a finite score, but not OK) is a frame without the
@@ -1216,6 +1271,7 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     o.depth_dropouts_are_gaps = rng() % 4 != 0;
     const double fractions[] = {0.0, 0.8, 0.95};
     o.min_ok_fraction = fractions[rng() % 3];
+    o.raised_patient_ok_is_operator = episode % 7 != 3;
     const bool patient_only = episode % 10 == 9;
     const double q = episode % 2 == 0 ? 0.1 : 1.0;  // clean and noisy scenes: rates of faults x q
     ConfirmationMachine m = Make(o);
@@ -1279,6 +1335,9 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
       if (patient_only ? u(rng) < 0.8 : u(rng) < 0.1) {
         HandCandidate p = Tech(300, base);
         p.technician = false;
+        // Mostly lying on the body; sometimes raised (a second technician's hand the association
+        // gave the patient: a second operator while a technician shows the OK).
+        p.hand_height_mm = u(rng) < 0.9 ? 8.0 : 60.0;
         obs.hands.push_back(p);
       }
       std::shuffle(obs.hands.begin(), obs.hands.end(), rng);

@@ -335,6 +335,61 @@ TEST_F(PipelineIntegrationTest, HeldCropsCarryTheHeldHandThroughDetectorMissesAn
   EXPECT_THAT(Pipeline::Create(bad).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("held min OK")));
 }
 
+TEST_F(PipelineIntegrationTest, PatientMarkedHandsAreEstimatedWhenATechnicianShowsTheOk) {
+  // two_ok seed 100137 (a scene of the seed-113 negative batch that moved before this rule): two
+  // technicians hold the OK at once; the association marks the second one's hand, held over the
+  // patient, the patient's. In a frame where a technician hand shows the OK, the patient-marked
+  // hands go through the hand models too (max_patient_hands), and the mislabelled one shows its OK
+  // raised off the body, which the workflow counts as a second operator (confirmation_test). In a
+  // frame without a technician OK they are not estimated (no cost), and never are the best hand.
+  for (int patient_hands : {4, 0}) {
+    SCOPED_TRACE("max_patient_hands " + std::to_string(patient_hands));
+    GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("two_ok?seed=100137", 2));
+    PipelineOptions po;
+    po.models_dir = ModelsDir();
+    po.max_patient_hands = patient_hands;
+    GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+    GPOS_ASSERT_OK(pipe->SetCalibration(src->camera(), src->T_scanner_from_camera()));
+    int frames = 0, ok_frames = 0, raised_patient_ok = 0, idle_frames = 0;
+    while (true) {
+      GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
+      if (!f) break;
+      const double t = f->timestamp.seconds();
+      if (t > 4.5) break;
+      if ((++frames % 3) != 0 || (t > 1.0 && t < 2.5)) continue;  // before the OK, and in the hold
+      GPOS_ASSERT_OK_AND_ASSIGN(FrameResult r, pipe->Process(*f));
+      bool technician_ok = false;
+      int patient_estimated = 0;
+      for (const HandResult& h : r.hands) {
+        if (h.technician) technician_ok = technician_ok || (h.estimated && h.ok);
+        if (h.technician || !h.estimated) continue;
+        ++patient_estimated;
+        EXPECT_FALSE(h.held_crop);
+        if (h.ok && h.hand_height_mm && *h.hand_height_mm >= 30.0) ++raised_patient_ok;
+      }
+      if (r.best_hand >= 0) EXPECT_TRUE(r.hands[r.best_hand].technician) << "frame " << f->id;
+      if (!technician_ok || patient_hands == 0) {
+        EXPECT_EQ(patient_estimated, 0) << "frame " << f->id;
+      } else {
+        EXPECT_EQ(patient_estimated, std::min(r.n_patient, patient_hands)) << "frame " << f->id;
+      }
+      ok_frames += technician_ok;
+      idle_frames += t <= 1.0 && !technician_ok;
+    }
+    EXPECT_GE(idle_frames, 8) << "frames before the OK";
+    ASSERT_GE(ok_frames, 15) << "frames 2.5-4.5 s with a technician's OK";
+    if (patient_hands > 0) {
+      EXPECT_GE(raised_patient_ok, ok_frames / 3) << "the second technician's OK, marked the patient's";
+    } else {
+      EXPECT_EQ(raised_patient_ok, 0);
+    }
+  }
+  PipelineOptions bad;
+  bad.models_dir = ModelsDir();
+  bad.max_patient_hands = -1;
+  EXPECT_THAT(Pipeline::Create(bad).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("max patient hands")));
+}
+
 TEST_F(PipelineIntegrationTest, MissingDepthOrCalibrationGivesAFlaggedNoTarget) {
   GPOS_ASSERT_OK_AND_ASSIGN(data::BenchmarkSet set, data::ReadTwinBenchmark(bench_dir()));
   PipelineOptions po;
