@@ -103,6 +103,8 @@ Status ConfirmationOptions::Validate() const {
     os << "warning_s must be finite and >= 1.0 (SAFETY.md rule 13), got " << warning_s;
   else if (!(finite(rearm_clear_s) && rearm_clear_s >= 0))
     os << "rearm_clear_s must be finite and >= 0, got " << rearm_clear_s;
+  else if (!(finite(operator_clear_s) && operator_clear_s >= 0 && operator_clear_s <= 10))
+    os << "operator_clear_s must be in [0, 10], got " << operator_clear_s;
   else if (!(finite(max_frame_age_s) && max_frame_age_s > 0))
     os << "max_frame_age_s must be finite and > 0, got " << max_frame_age_s;
   else if (!(enable_ok_threshold > 0 && enable_ok_threshold <= ok_threshold))
@@ -130,7 +132,8 @@ Json ConfirmationOptions::ToJson() const {
               {"enable", EnableModeName(enable)},
               {"enable_ok_threshold", enable_ok_threshold},
               {"enable_max_gap_s", enable_max_gap_s},
-              {"raised_patient_ok_is_operator", raised_patient_ok_is_operator}};
+              {"raised_patient_ok_is_operator", raised_patient_ok_is_operator},
+              {"operator_clear_s", operator_clear_s}};
 }
 
 Json MotionRequest::ToJson() const {
@@ -154,7 +157,8 @@ ConfirmationMachine::ConfirmationMachine(const ConfirmationOptions& options)
       hold_us_(ToMicros(options.hold_s)),
       warning_us_(ToMicros(options.warning_s)),
       rearm_us_(ToMicros(options.rearm_clear_s)),
-      max_frame_age_us_(ToMicros(options.max_frame_age_s)) {}
+      max_frame_age_us_(ToMicros(options.max_frame_age_s)),
+      operator_clear_us_(ToMicros(options.operator_clear_s)) {}
 
 void ConfirmationMachine::AddSink(EventSink* sink) {
   if (sink) sinks_.push_back(sink);
@@ -245,6 +249,12 @@ void ConfirmationMachine::TryStart(Decision& d, const WorkflowObservation& obs,
   }
   if (ok_hands.size() + raised_patient_ok_.size() >= 2) {
     Refuse(d, obs.t, "one operator only", OperatorsEvidence(obs.frame, ok_hands));
+    return;
+  }
+  if (last_second_ok_ && obs.t.us - last_second_ok_->us < operator_clear_us_) {
+    Json ev = OperatorsEvidence(obs.frame, ok_hands);
+    ev["second_ok_s_ago"] = SecondsBetween(*last_second_ok_, obs.t);
+    Refuse(d, obs.t, "one operator only", std::move(ev));
     return;
   }
   const HandCandidate& h = *ok_hands.front();
@@ -463,6 +473,7 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
     }
   }
   if (!ok_hands.empty()) clear_since_ = obs.t;
+  if (!ok_hands.empty() && ok_hands.size() + raised_patient_ok_.size() >= 2) last_second_ok_ = obs.t;
   const bool clear = ok_hands.empty() && obs.t.us - clear_since_.us >= rearm_us_;
 
   switch (state_) {

@@ -27,7 +27,8 @@
 // and >= min_hand_height_mm ("flat hand": a photo or a screen). Two or more technician OK hands in
 // one frame, eligible or not, refuse with "one operator only" (a photo next to a real hand must
 // not leave the real hand free to confirm); so does a technician OK hand beside a raised OK hand
-// marked the patient's (raised_patient_ok_is_operator). Refusals are rate-limited: a refused event is emitted
+// marked the patient's (raised_patient_ok_is_operator); and no dwell starts until such a frame
+// is operator_clear_s old. Refusals are rate-limited: a refused event is emitted
 // when the reason changes, not on every frame.
 //
 // The dwell (rules 5, 6): pending starts on the first frame with exactly one eligible OK hand
@@ -178,6 +179,12 @@ struct ConfirmationOptions {
   // first one free to confirm. Needs the perception to score patient-marked hands
   // (PipelineOptions::max_patient_hands).
   bool raised_patient_ok_is_operator = true;
+  // After a frame with a second OK hand (two technician OK hands, or one and a raised
+  // patient-marked one), a dwell starts only once no such frame has come for operator_clear_s
+  // ("one operator only" until then). A second hand whose OK flickers (scored OK in 3 frames of 4)
+  // otherwise lets a new dwell start in every gap, prompting and cancelling several times a
+  // second; and a dwell must not grow in the gaps of a second operator. [0, 10].
+  double operator_clear_s = 0.5;
   Status Validate() const;                // the message names the field and its value
   Json ToJson() const;                    // for the audit header
 };
@@ -269,7 +276,7 @@ class ConfirmationMachine {
   Json OperatorsEvidence(FrameId frame, const std::vector<const HandCandidate*>& ok_hands) const;
 
   ConfirmationOptions options_;
-  int64_t hold_us_, warning_us_, rearm_us_, max_frame_age_us_;
+  int64_t hold_us_, warning_us_, rearm_us_, max_frame_age_us_, operator_clear_us_;
   std::vector<EventSink*> sinks_;
 
   State state_ = State::kIdle;
@@ -280,6 +287,7 @@ class ConfirmationMachine {
   std::optional<Timestamp> last_tick_t_;        // latest Tick time
   std::string last_refusal_;                    // rate limit for refused events
   std::vector<int64_t> raised_patient_ok_;      // this frame's (raised_patient_ok_is_operator)
+  std::optional<Timestamp> last_second_ok_;     // the last good frame with a second OK hand
 
   // The dwell (pending).
   int64_t dwell_track_ = 0;

@@ -482,10 +482,19 @@ TEST(ConfirmationTest, RaisedPatientMarkedOkHandIsASecondOperator) {
   ASSERT_TRUE(c.has_event("cancelled"));
   EXPECT_EQ(c.events[0].reason, "one operator only");
   EXPECT_EQ(dr2.m.state(), State::kIdle);
-  // Flickering (every third frame, as the twin's second hand scores): the dwell never completes.
+  // The second hand gone, a new dwell starts only operator_clear_s (0.5 s) after its last frame.
+  const int64_t second_at = dr2.t_us;
+  int64_t pending_at = -1;
+  for (int k = 0; k < 40 && pending_at < 0; ++k)
+    if (dr2.Frame({Tech(1)}).has_event("pending")) pending_at = dr2.t_us;
+  ASSERT_GT(pending_at, 0);
+  EXPECT_GE(pending_at - second_at, 500'000);
+  EXPECT_LT(pending_at - second_at, 500'000 + kFrameUs + 1);
+  // Flickering (in one frame of three): no dwell starts in its gaps, no prompt flickers.
   Driver dr3;
   for (int k = 0; k < 400; ++k) {
     Decision dk = k % 3 == 0 ? dr3.Frame({Tech(1), raised}) : dr3.Frame({Tech(1)});
+    EXPECT_FALSE(dk.has_event("pending")) << "frame " << k;
     EXPECT_FALSE(dk.has_event("confirmed"));
   }
   // Its score under the threshold, or its height unknown: not an OK hand beside the technician's.
@@ -899,6 +908,7 @@ TEST(ConfirmationTest, OptionsAreValidated) {
   bad([](ConfirmationOptions& o) { o.min_depth_valid_fraction = 2; }, "min_depth_valid_fraction");
   bad([](ConfirmationOptions& o) { o.warning_s = 0.999; }, "rule 13");
   bad([](ConfirmationOptions& o) { o.rearm_clear_s = -1; }, "rearm_clear_s");
+  bad([](ConfirmationOptions& o) { o.operator_clear_s = -0.1; }, "operator_clear_s");
   bad([](ConfirmationOptions& o) { o.max_frame_age_s = 0; }, "max_frame_age_s");
   GPOS_EXPECT_OK(ConfirmationMachine::Create({}));
   EXPECT_EQ(ParseEnableMode("trigger").value(), EnableMode::kTrigger);
@@ -1130,6 +1140,19 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
       if (log[j].type == LogEntry::kObs && good_frame(j)) return log[j].obs.t.us;
     return std::nullopt;
   };
+  // No second OK hand in the operator_clear_s before the dwell's first frame.
+  for (int64_t j = i_s - 1; j >= 0; --j) {
+    if (log[j].type != LogEntry::kObs) continue;
+    if (t_s - log[j].obs.t.us >= std::llround(o.operator_clear_s * 1e6)) break;
+    if (!good_frame(j)) continue;
+    int n_ok = 0, n_raised = 0;
+    for (const HandCandidate& h : log[j].obs.hands) {
+      n_ok += h.technician && is_ok(h);
+      n_raised += !h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm;
+    }
+    if (n_ok >= 2 || (n_ok == 1 && n_raised > 0 && o.raised_patient_ok_is_operator))
+      return "a second OK hand less than operator_clear_s before the dwell";
+  }
   // The dwell: every entry from i_s to i_c.
   std::vector<Vec3d> targets;
   FrameId last_ok = -1;
@@ -1272,6 +1295,8 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     const double fractions[] = {0.0, 0.8, 0.95};
     o.min_ok_fraction = fractions[rng() % 3];
     o.raised_patient_ok_is_operator = episode % 7 != 3;
+    const double clears[] = {0.5, 0.0, 0.2};
+    o.operator_clear_s = clears[episode % 3 == 1 ? 1 : (rng() % 2 ? 0 : 2)];
     const bool patient_only = episode % 10 == 9;
     const double q = episode % 2 == 0 ? 0.1 : 1.0;  // clean and noisy scenes: rates of faults x q
     ConfirmationMachine m = Make(o);
