@@ -27,7 +27,19 @@ void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
     const HandResult& h = r.hands[i];
     const cv::Point top(static_cast<int>(h.det.box.x0), static_cast<int>(h.det.box.y0) - 4);
     if (!h.technician) {
-      Text(img, h.track_id > 0 ? "patient #" + std::to_string(h.track_id) : "patient", top, cv::Scalar(0, 140, 255));
+      // Estimated only in frames with a technician's OK (PipelineOptions::max_patient_hands); one
+      // showing the OK is drawn red: the workflow counts it raised as a second operator.
+      std::string label = h.track_id > 0 ? "patient #" + std::to_string(h.track_id) : "patient";
+      const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
+      if (h.estimated) {
+        char score[32];
+        std::snprintf(score, sizeof(score), " OK %.2f", h.est.ok_prob);
+        label += score;
+        for (int k = 1; k < kNumHandKeypoints; ++k)
+          cv::line(*img, P(h.est.keypoints_frame_px[parents[k]]), P(h.est.keypoints_frame_px[k]),
+                   ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
+      }
+      Text(img, label, top, ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255));
       continue;
     }
     char label[64] = "";
