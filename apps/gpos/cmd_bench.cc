@@ -206,7 +206,7 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
   pipe->Reset();
   std::map<std::string, std::vector<double>> stage_ms;
   std::vector<double> latency;
-  int hands_processed = 0;
+  int hands_processed = 0, patient_processed = 0;
   const int total = a.warmup + static_cast<int>(frames.size()) * a.repeat;
   using Clock = std::chrono::steady_clock;
   Clock::time_point t0;
@@ -221,7 +221,8 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
     if (i < a.warmup) continue;
     latency.push_back(ms);
     for (const auto& [k, v] : r.stage_ms) stage_ms[k].push_back(v);
-    for (const auto& h : r.hands) hands_processed += h.estimated;
+    for (const auto& h : r.hands) hands_processed += h.estimated && h.technician;
+    for (const auto& h : r.hands) patient_processed += h.estimated && !h.technician;
   }
   const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   GPOS_ASSIGN_OR_RETURN(double p50, eval::Percentile(latency, 50.0));
@@ -240,6 +241,8 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
               {"rss_mb", PeakRssMb()},
               {"hands", a.hands},
               {"hands_per_frame", static_cast<double>(hands_processed) / static_cast<double>(latency.size())},
+              // patient-marked hands through the hand models (frames with a technician's OK only)
+              {"patient_hands_per_frame", static_cast<double>(patient_processed) / static_cast<double>(latency.size())},
               {"resolution", a.resolution},
               {"frames_timed", latency.size()},
               {"distinct_frames", frames.size()},
