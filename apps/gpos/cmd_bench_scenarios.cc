@@ -49,6 +49,7 @@ struct ScenarioBenchArgs {
   uint64_t seed = 1;
   std::string json, out = "runs/bench_scenarios", models = "models", enable = "hold";
   int threads = 2;
+  std::vector<std::string> scenarios;   // only these (catalog names); empty: every one
   pipeline::PipelineOptions hand_path;  // the hand-path options (pipeline_flags.h)
 };
 
@@ -80,11 +81,26 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     return InvalidArgumentError("bench scenarios: --positive, --negative and --stop-probes must be >= 0");
   // The hand-path options, checked before the first scene is rendered (not once per run).
   GPOS_RETURN_IF_ERROR(a.hand_path.Validate().WithContext("bench scenarios"));
-  std::vector<std::string> pos, neg;
+  std::vector<std::string> pos, neg, names;
   for (const sim::ScenarioInfo& s : sim::ScenarioCatalog()) {
     if (s.expected_outcome == "stop") continue;  // a stop case (bore_reach): gpos bench faults
+    names.push_back(s.name);
+    if (!a.scenarios.empty() && std::find(a.scenarios.begin(), a.scenarios.end(), s.name) == a.scenarios.end())
+      continue;
     (s.expected_motions == 1 ? pos : neg).push_back(s.name);
   }
+  for (const std::string& n : a.scenarios)
+    if (std::find(names.begin(), names.end(), n) == names.end()) {
+      std::string all;
+      for (const std::string& k : names) all += (all.empty() ? "" : ", ") + k;
+      return InvalidArgumentError("bench scenarios: --scenarios: no scenario '" + n + "' (one of: " + all + ")");
+    }
+  if (a.positive > 0 && pos.empty())
+    return InvalidArgumentError("bench scenarios: --positive " + std::to_string(a.positive) +
+                                " but --scenarios names no scenario that must move");
+  if (a.negative > 0 && neg.empty())
+    return InvalidArgumentError("bench scenarios: --negative " + std::to_string(a.negative) +
+                                " but --scenarios names no scenario that must not move");
   struct Plan {
     std::string kind, scenario;
     uint64_t seed;
@@ -244,6 +260,7 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
               {"enable", a.enable},
               {"hand_path", HandPathOptionsJson(a.hand_path, true)},
               {"seed", a.seed},
+              {"scenarios", a.scenarios.empty() ? Json("all") : Json(a.scenarios)},
               {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
               {"per_scenario", per},
               {"skipped_seeds", skipped_seeds},
@@ -450,6 +467,9 @@ void AddBenchScenariosCommand(CLI::App* bench) {
   cmd->add_option("--stop-probes", a.probes, "positive runs interrupted mid-motion (operator stop / enable lost)")
       ->capture_default_str();
   cmd->add_option("--seed", a.seed, "first seed")->capture_default_str();
+  cmd->add_option("--scenarios", a.scenarios,
+                  "only these scenarios, comma-separated (default: every positive and negative one), e.g. patient_ok")
+      ->delimiter(',');
   cmd->add_option("--enable", a.enable, "motion enable: hold | trigger")->capture_default_str();
   cmd->add_option("--json", a.json, "write the results here");
   cmd->add_option("--out", a.out, "per-run audit logs and summaries")->capture_default_str();
@@ -458,7 +478,9 @@ void AddBenchScenariosCommand(CLI::App* bench) {
   AddHandPathFlags(cmd, &a.hand_path, /*with_tracking=*/true);
   cmd->footer(
       "A positive run renders ~25-40 s of scenario (the hold-to-run motion): ~2-3 min each on 2 cores.\n"
-      "Example:\n  gpos bench scenarios --positive 4 --negative 6 --seed 1 --json runs/bench_scenarios.json");
+      "Examples:\n  gpos bench scenarios --positive 4 --negative 6 --seed 1 --json runs/bench_scenarios.json\n"
+      "  gpos bench scenarios --positive 0 --negative 50 --stop-probes 0 --scenarios patient_ok --seed 1000 \\\n"
+      "      --json runs/bench_patient_ok.json   # SAFETY's patient-OK runs only (the probes are ok_hold)");
   cmd->callback([] {
     Status s = RunBenchScenarios(a);
     if (!s.ok()) Fail(s);
