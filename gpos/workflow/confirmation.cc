@@ -103,6 +103,9 @@ Status ConfirmationOptions::Validate() const {
     os << "warning_s must be finite and >= 1.0 (SAFETY.md rule 13), got " << warning_s;
   else if (!(finite(rearm_clear_s) && rearm_clear_s >= 0))
     os << "rearm_clear_s must be finite and >= 0, got " << rearm_clear_s;
+  else if (!(finite(raised_patient_max_height_mm) && raised_patient_max_height_mm > min_hand_height_mm))
+    os << "raised_patient_max_height_mm must be finite and > min_hand_height_mm = " << min_hand_height_mm
+       << ", got " << raised_patient_max_height_mm;
   else if (!(finite(operator_clear_s) && operator_clear_s >= 0 && operator_clear_s <= 10))
     os << "operator_clear_s must be in [0, 10], got " << operator_clear_s;
   else if (!(finite(max_frame_age_s) && max_frame_age_s > 0))
@@ -133,6 +136,7 @@ Json ConfirmationOptions::ToJson() const {
               {"enable_ok_threshold", enable_ok_threshold},
               {"enable_max_gap_s", enable_max_gap_s},
               {"raised_patient_ok_is_operator", raised_patient_ok_is_operator},
+              {"raised_patient_max_height_mm", raised_patient_max_height_mm},
               {"operator_clear_s", operator_clear_s}};
 }
 
@@ -468,7 +472,8 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
     } else {
       patient_ok = true;
       if (options_.raised_patient_ok_is_operator && h.hand_height_mm &&
-          std::isfinite(*h.hand_height_mm) && *h.hand_height_mm >= options_.min_hand_height_mm)
+          std::isfinite(*h.hand_height_mm) && *h.hand_height_mm >= options_.min_hand_height_mm &&
+          *h.hand_height_mm <= options_.raised_patient_max_height_mm)
         raised_patient_ok_.push_back(h.track_id);
     }
   }

@@ -177,8 +177,12 @@ struct ConfirmationOptions {
   // itself: alone it still gives "patient hand". The association marks a second technician's hand
   // held over the patient as the patient's (the twin's two_ok), and that hand must not leave the
   // first one free to confirm. Needs the perception to score patient-marked hands
-  // (PipelineOptions::max_patient_hands).
+  // (PipelineOptions::max_patient_hands). Up to raised_patient_max_height_mm: a patient's hand
+  // lying at the patient's side, over the table's edge, reads the floor through its ring, 850-950
+  // mm below (the twin's ok_hold 200004: a relaxed patient hand scored OK in 9 of 129 frames, 8
+  // of them so); a hand held over the patient is 50-300 mm above the body (two_ok 100137: 48-84).
   bool raised_patient_ok_is_operator = true;
+  double raised_patient_max_height_mm = 400.0;  // > min_hand_height_mm
   // After a frame with a second OK hand (two technician OK hands, or one and a raised
   // patient-marked one), a dwell starts only once no such frame has come for operator_clear_s
   // ("one operator only" until then). A second hand whose OK flickers (scored OK in 3 frames of 4)

@@ -509,6 +509,17 @@ TEST(ConfirmationTest, RaisedPatientMarkedOkHandIsASecondOperator) {
   Driver dr5;
   dr5.Frame({Tech(1), no_height});
   EXPECT_EQ(dr5.m.state(), State::kPending);
+  // A patient's hand beside the table reads the floor through its ring (900 mm): not over the
+  // patient, not a second operator; at raised_patient_max_height_mm (400) still one.
+  HandCandidate over_floor = raised;
+  over_floor.hand_height_mm = 900.0;
+  Driver dr7;
+  dr7.Frame({Tech(1), over_floor});
+  EXPECT_TRUE(dr7.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+  HandCandidate at_limit = raised;
+  at_limit.hand_height_mm = 400.0;
+  Driver dr8;
+  EXPECT_EQ(dr8.Frame({Tech(1), at_limit}).events.at(0).reason, "one operator only");
   // Switched off, the patient-marked hand is ignored beside a technician's (the old rule).
   ConfirmationOptions off;
   off.raised_patient_ok_is_operator = false;
@@ -909,6 +920,7 @@ TEST(ConfirmationTest, OptionsAreValidated) {
   bad([](ConfirmationOptions& o) { o.warning_s = 0.999; }, "rule 13");
   bad([](ConfirmationOptions& o) { o.rearm_clear_s = -1; }, "rearm_clear_s");
   bad([](ConfirmationOptions& o) { o.operator_clear_s = -0.1; }, "operator_clear_s");
+  bad([](ConfirmationOptions& o) { o.raised_patient_max_height_mm = 20; }, "raised_patient_max_height_mm");
   bad([](ConfirmationOptions& o) { o.max_frame_age_s = 0; }, "max_frame_age_s");
   GPOS_EXPECT_OK(ConfirmationMachine::Create({}));
   EXPECT_EQ(ParseEnableMode("trigger").value(), EnableMode::kTrigger);
@@ -1148,7 +1160,8 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     int n_ok = 0, n_raised = 0;
     for (const HandCandidate& h : log[j].obs.hands) {
       n_ok += h.technician && is_ok(h);
-      n_raised += !h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm;
+      n_raised += !h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm &&
+                  *h.hand_height_mm <= o.raised_patient_max_height_mm;
     }
     if (n_ok >= 2 || (n_ok == 1 && n_raised > 0 && o.raised_patient_ok_is_operator))
       return "a second OK hand less than operator_clear_s before the dwell";
@@ -1169,7 +1182,8 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     const HandCandidate* mine = nullptr;
     for (const HandCandidate& h : e.obs.hands) {
       if (h.technician && is_ok(h)) ++n_ok;
-      if (!h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm)
+      if (!h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm &&
+          *h.hand_height_mm <= o.raised_patient_max_height_mm)
         ++n_raised_patient_ok;
       if (h.track_id == r.track_id && !mine) mine = &h;
     }
@@ -1362,7 +1376,8 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
         p.technician = false;
         // Mostly lying on the body; sometimes raised (a second technician's hand the association
         // gave the patient: a second operator while a technician shows the OK).
-        p.hand_height_mm = u(rng) < 0.9 ? 8.0 : 60.0;
+        const double heights[] = {8.0, 8.0, 8.0, 8.0, 8.0, 8.0, 8.0, 900.0, 60.0, 400.0};
+        p.hand_height_mm = heights[rng() % 10];
         obs.hands.push_back(p);
       }
       std::shuffle(obs.hands.begin(), obs.hands.end(), rng);
