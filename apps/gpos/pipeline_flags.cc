@@ -14,8 +14,8 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
                   "two technician hands whose landmark boxes overlap by this IoU are one hand (0: off; pipeline.h)")
       ->capture_default_str();
   cmd->add_option("--patient-hands", p->max_patient_hands,
-                  "patient-marked hands through the hand models per frame, so a second OK hand the patient rule "
-                  "mislabels is still seen (SAFETY 7; 0: off; pipeline.h)")
+                  "patient-marked hands through the hand models in a frame where a technician shows the OK, so a second OK "
+                  "hand the patient rule mislabels is still seen (SAFETY 7; 0: off; pipeline.h)")
       ->capture_default_str();
   if (!with_tracking) return;
   cmd->add_flag("--track-crops,!--no-track-crops", p->track_crops,
