@@ -180,7 +180,7 @@ void AddEvalCommand(CLI::App& app) {
   hc->add_option("--draw", h.draw, "write a contact sheet of the first crops with their predictions (PNG)")
       ->capture_default_str();
   hc->add_option("--draw-count", h.draw_count, "crops on the contact sheet")->capture_default_str();
-  hc->add_option("--scores", h.scores, "write one JSON line per crop here: id, gesture, is_ok, ok_score (for ROC / threshold studies)")
+  hc->add_option("--scores", h.scores, "write one JSON line per crop here: id, gesture, is_ok, ok_score, thumb_index_tip_mm (for ROC / threshold studies)")
       ->capture_default_str();
   hc->add_flag("--quiet", h.quiet, "no progress bars");
   hc->add_option("--crop-errors", h.crop_errors,

@@ -219,7 +219,9 @@ StatusOr<Json> EvaluateHands(const EvalHandsOptions& o) {
     std::string text;
     for (size_t i = 0; i < items.size(); ++i) {
       Json line = {{"id", items[i].id}, {"gesture", items[i].gesture},
-                   {"is_ok", items[i].ok < 0 ? Json(nullptr) : Json(items[i].ok == 1)}, {"ok_score", est[i].ok_prob}};
+                   {"is_ok", items[i].ok < 0 ? Json(nullptr) : Json(items[i].ok == 1)}, {"ok_score", est[i].ok_prob},
+                   // the predicted 3D thumb-tip to index-tip distance (ring closure), mm
+                   {"thumb_index_tip_mm", (est[i].pose_aligned_mm[kThumbTip] - est[i].pose_aligned_mm[kIndexTip]).norm()}};
       text += line.dump() + "\n";
     }
     GPOS_RETURN_IF_ERROR(WriteTextFileAtomic(o.scores, text).WithContext("eval hands: --scores"));
