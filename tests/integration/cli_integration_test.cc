@@ -118,6 +118,23 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("dedup min IoU"));
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("runs failed")));  // refused up front
+  r = Gpos("run --source sim:ok_hold --patient-hands -1 --limit 1 --quiet");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("max patient hands"));
+  // --scenarios: an unknown name is named with the valid ones; a mix without the kind asked for.
+  r = Gpos("bench scenarios --positive 0 --negative 1 --stop-probes 0 --scenarios patient_ok,no_such --out " +
+           ::testing::TempDir() + "/bench_bad");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("no scenario 'no_such'"));
+  EXPECT_THAT(r.out, HasSubstr("patient_ok"));
+  r = Gpos("bench scenarios --positive 1 --negative 0 --stop-probes 0 --scenarios patient_ok --out " +
+           ::testing::TempDir() + "/bench_bad");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("no scenario that must move"));
+  // Negatable flags show their real default (CLI11's "{false}" is the value of --no-...).
+  CliRun h = Gpos("run --help");
+  EXPECT_THAT(h.out, HasSubstr("from its last keypoints (pipeline.h) [default: on]"));
+  EXPECT_THAT(h.out, HasSubstr("--patient-hands INT=4"));
 }
 
 TEST(CliTest, Version) {
