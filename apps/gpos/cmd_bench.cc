@@ -221,8 +221,8 @@ Status RunBenchPipeline(const PipelineBenchArgs& a) {
     if (i < a.warmup) continue;
     latency.push_back(ms);
     for (const auto& [k, v] : r.stage_ms) stage_ms[k].push_back(v);
-    for (const auto& h : r.hands) hands_processed += h.estimated && h.technician;
-    for (const auto& h : r.hands) patient_processed += h.estimated && !h.technician;
+    for (const auto& h : r.hands)
+      if (h.estimated) ++(h.technician ? hands_processed : patient_processed);
   }
   const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   GPOS_ASSIGN_OR_RETURN(double p50, eval::Percentile(latency, 50.0));

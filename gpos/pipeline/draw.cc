@@ -18,11 +18,15 @@ void Text(cv::Mat* img, const std::string& s, cv::Point at, const cv::Scalar& co
               2, cv::LINE_AA);
   cv::putText(*img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
 }
+void Skeleton(cv::Mat* img, const HandKeypoints2d& kp, const cv::Scalar& colour) {
+  const auto& parents = HandKeypointParents();
+  for (int k = 1; k < kNumHandKeypoints; ++k)
+    cv::line(*img, P(kp[parents[k]]), P(kp[k]), colour, 1, cv::LINE_AA);
+}
 }  // namespace
 
 void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
   detector::DrawDetections(r.detections, 0.0f, img);
-  const auto& parents = HandKeypointParents();
   for (size_t i = 0; i < r.hands.size(); ++i) {
     const HandResult& h = r.hands[i];
     const cv::Point top(static_cast<int>(h.det.box.x0), static_cast<int>(h.det.box.y0) - 4);
@@ -35,9 +39,7 @@ void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
         char score[32];
         std::snprintf(score, sizeof(score), " OK %.2f", h.est.ok_prob);
         label += score;
-        for (int k = 1; k < kNumHandKeypoints; ++k)
-          cv::line(*img, P(h.est.keypoints_frame_px[parents[k]]), P(h.est.keypoints_frame_px[k]),
-                   ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
+        Skeleton(img, h.est.keypoints_frame_px, ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255));
       }
       Text(img, label, top, ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255));
       continue;
@@ -51,9 +53,7 @@ void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
     const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
     Text(img, label, top, ok ? cv::Scalar(0, 255, 0) : cv::Scalar(220, 220, 220));
     if (!h.estimated) continue;
-    for (int k = 1; k < kNumHandKeypoints; ++k)
-      cv::line(*img, P(h.est.keypoints_frame_px[parents[k]]), P(h.est.keypoints_frame_px[k]),
-               cv::Scalar(0, 230, 0), 1, cv::LINE_AA);
+    Skeleton(img, h.est.keypoints_frame_px, cv::Scalar(0, 230, 0));
     cv::circle(*img, P(h.ring_px_smoothed), 3, cv::Scalar(0, 230, 255), -1, cv::LINE_AA);
     if (h.depth.n_used > 0)
       cv::circle(*img, P(h.ring_px),

@@ -230,6 +230,10 @@ Json ConfirmationMachine::DwellEvidence(Timestamp t) const {
   return j;
 }
 
+bool ConfirmationMachine::SecondOperator(const std::vector<const HandCandidate*>& ok_hands) const {
+  return !ok_hands.empty() && ok_hands.size() + raised_patient_ok_.size() >= 2;
+}
+
 Json ConfirmationMachine::OperatorsEvidence(FrameId frame,
                                             const std::vector<const HandCandidate*>& ok_hands) const {
   Json tracks = Json::array();
@@ -251,7 +255,7 @@ void ConfirmationMachine::TryStart(Decision& d, const WorkflowObservation& obs,
       last_refusal_.clear();
     return;
   }
-  if (ok_hands.size() + raised_patient_ok_.size() >= 2) {
+  if (SecondOperator(ok_hands)) {
     Refuse(d, obs.t, "one operator only", OperatorsEvidence(obs.frame, ok_hands));
     return;
   }
@@ -297,7 +301,7 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
                                         const std::vector<const HandCandidate*>& ok_hands,
                                         bool patient_ok) {
   const Json frame_ev{{"frame", obs.frame}};
-  if (!ok_hands.empty() && ok_hands.size() + raised_patient_ok_.size() >= 2) {
+  if (SecondOperator(ok_hands)) {
     CancelDwell(d, obs.t, "one operator only", OperatorsEvidence(obs.frame, ok_hands));
     return;
   }
@@ -478,7 +482,7 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
     }
   }
   if (!ok_hands.empty()) clear_since_ = obs.t;
-  if (!ok_hands.empty() && ok_hands.size() + raised_patient_ok_.size() >= 2) last_second_ok_ = obs.t;
+  if (SecondOperator(ok_hands)) last_second_ok_ = obs.t;
   const bool clear = ok_hands.empty() && obs.t.us - clear_since_.us >= rearm_us_;
 
   switch (state_) {

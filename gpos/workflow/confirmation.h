@@ -277,6 +277,8 @@ class ConfirmationMachine {
   void MaybeStartMotion(Decision& d, Timestamp t);
   double Spread() const;
   Json DwellEvidence(Timestamp t) const;
+  // A technician OK hand and another OK hand (technician, or raised and marked the patient's).
+  bool SecondOperator(const std::vector<const HandCandidate*>& ok_hands) const;
   Json OperatorsEvidence(FrameId frame, const std::vector<const HandCandidate*>& ok_hands) const;
 
   ConfirmationOptions options_;

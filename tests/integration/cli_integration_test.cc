@@ -113,8 +113,11 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   r = Gpos("run --source sim:ok_hold --continue-threshold 0.5 --limit 1 --quiet");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("continue threshold"));
-  r = Gpos("bench scenarios --positive 1 --negative 0 --stop-probes 0 --dedup-iou 1.5 --out " +
-           ::testing::TempDir() + "/bench_bad");
+  // bench scenarios with options that must be refused before any run.
+  const auto bad_bench = [](const std::string& args) {
+    return Gpos("bench scenarios --stop-probes 0 " + args + " --out " + ::testing::TempDir() + "/bench_bad");
+  };
+  r = bad_bench("--positive 1 --negative 0 --dedup-iou 1.5");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("dedup min IoU"));
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("runs failed")));  // refused up front
@@ -122,13 +125,11 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("max patient hands"));
   // --scenarios: an unknown name is named with the valid ones; a mix without the kind asked for.
-  r = Gpos("bench scenarios --positive 0 --negative 1 --stop-probes 0 --scenarios patient_ok,no_such --out " +
-           ::testing::TempDir() + "/bench_bad");
+  r = bad_bench("--positive 0 --negative 1 --scenarios patient_ok,no_such");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("no scenario 'no_such'"));
   EXPECT_THAT(r.out, HasSubstr("patient_ok"));
-  r = Gpos("bench scenarios --positive 1 --negative 0 --stop-probes 0 --scenarios patient_ok --out " +
-           ::testing::TempDir() + "/bench_bad");
+  r = bad_bench("--positive 1 --negative 0 --scenarios patient_ok");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("no scenario that must move"));
   // Negatable flags show their real default (CLI11's "{false}" is the value of --no-...).
