@@ -65,6 +65,12 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--enable", enable, "motion enable: hold (keep the OK during the motion) | trigger")->capture_default_str();
   cmd->add_option("--hold", a.confirmation.hold_s, "confirmation dwell, s")->capture_default_str();
   cmd->add_option("--warning", a.confirmation.warning_s, "pre-motion warning, s (>= 1)")->capture_default_str();
+  cmd->add_option("--spread-quantile", a.confirmation.spread_quantile,
+                  "rule 6: the dwell's spread is this quantile of its targets' distances from their median (1: the largest; confirmation.h)")
+      ->capture_default_str();
+  cmd->add_option("--max-drift-mm", a.confirmation.max_drift_mm,
+                  "rule 6: the dwell's thirds' and latest 5 targets' medians within this of its median, mm")
+      ->capture_default_str();
   cmd->add_option("--operator-stop-at", a.operator_stop_at_s, "test: press the operator stop at this source time, s (-1: never)")
       ->capture_default_str();
   cmd->add_option("--camera-fault", a.camera_fault,

@@ -850,6 +850,7 @@ StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
     summary["confirmed_track"] = confirmed->track_id;
     summary["confirmed_target_scanner_mm"] = Vec3ToJson(confirmed->target_scanner_mm);
     summary["confirmed_spread_mm"] = confirmed->spread_mm;
+    summary["confirmed_drift_mm"] = confirmed->drift_mm;
     summary["confirmed_dwell_s"] = confirmed->dwell_s;
     if (truth_at_confirmation) {
       summary["truth_target_scanner_mm"] = Vec3ToJson(*truth_at_confirmation);

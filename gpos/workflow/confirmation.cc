@@ -33,7 +33,45 @@ Json Merge(Json a, const Json& b) {
   return a;
 }
 
+// Component-wise median of v[begin, end); not empty.
+Vec3d Median(const std::vector<Vec3d>& v, size_t begin, size_t end) {
+  Vec3d m;
+  std::vector<double> c;
+  c.reserve(end - begin);
+  for (int k = 0; k < 3; ++k) {
+    c.clear();
+    for (size_t i = begin; i < end; ++i) c.push_back(v[i][k]);
+    std::sort(c.begin(), c.end());
+    const size_t n = c.size();
+    m[k] = n % 2 ? c[n / 2] : 0.5 * (c[n / 2 - 1] + c[n / 2]);
+  }
+  return m;
+}
+
 }  // namespace
+
+DwellSpread MeasureDwell(const std::vector<Vec3d>& targets, double quantile, int recent) {
+  DwellSpread r;
+  const size_t n = targets.size();
+  if (n == 0) return r;
+  r.centre = Median(targets, 0, n);
+  std::vector<double> dist;
+  dist.reserve(n);
+  for (const Vec3d& t : targets) dist.push_back((t - r.centre).norm());
+  std::sort(dist.begin(), dist.end());
+  const double q = std::clamp(quantile, 0.0, 1.0);
+  r.spread_mm = dist[static_cast<size_t>(std::floor(q * static_cast<double>(n - 1)))];
+  auto drift = [&](size_t b, size_t e) { r.drift_mm = std::max(r.drift_mm, (Median(targets, b, e) - r.centre).norm()); };
+  const size_t k = std::min(n, static_cast<size_t>(std::max(recent, 1)));
+  if (n >= 3 * k) {  // thirds of at least `recent` samples: one glitch is not a third's median
+    const size_t third = n / 3;
+    drift(0, third);
+    drift(third, n - third);
+    drift(n - third, n);
+  }
+  drift(n - k, n);
+  return r;
+}
 
 const char* EnableModeName(EnableMode m) { return m == EnableMode::kHold ? "hold" : "trigger"; }
 
@@ -93,6 +131,12 @@ Status ConfirmationOptions::Validate() const {
     os << "min_ok_fraction must be in [0, 1], got " << min_ok_fraction;
   else if (!(finite(max_spread_mm) && max_spread_mm > 0))
     os << "max_spread_mm must be finite and > 0, got " << max_spread_mm;
+  else if (!(spread_quantile > 0 && spread_quantile <= 1))
+    os << "spread_quantile must be in (0, 1], got " << spread_quantile;
+  else if (!(finite(max_drift_mm) && max_drift_mm > 0))
+    os << "max_drift_mm must be finite and > 0, got " << max_drift_mm;
+  else if (drift_recent_samples < 1 || drift_recent_samples > 30)
+    os << "drift_recent_samples must be in [1, 30], got " << drift_recent_samples;
   else if (!(ok_threshold > 0 && ok_threshold <= 1))
     os << "ok_threshold must be in (0, 1], got " << ok_threshold;
   else if (!(finite(min_hand_height_mm) && min_hand_height_mm >= 0))
@@ -124,8 +168,12 @@ Json ConfirmationOptions::ToJson() const {
               {"max_gap_frames", max_gap_frames},
               {"score_dips_are_gaps", score_dips_are_gaps},
               {"depth_dropouts_are_gaps", depth_dropouts_are_gaps},
+              {"flat_frames_are_gaps", flat_frames_are_gaps},
               {"min_ok_fraction", min_ok_fraction},
               {"max_spread_mm", max_spread_mm},
+              {"spread_quantile", spread_quantile},
+              {"max_drift_mm", max_drift_mm},
+              {"drift_recent_samples", drift_recent_samples},
               {"ok_threshold", ok_threshold},
               {"min_hand_height_mm", min_hand_height_mm},
               {"min_depth_valid_fraction", min_depth_valid_fraction},
@@ -145,6 +193,7 @@ Json MotionRequest::ToJson() const {
               {"track", track_id},
               {"dwell_s", dwell_s},
               {"spread_mm", spread_mm},
+              {"drift_mm", drift_mm},
               {"confirmed_at_us", confirmed_at.us},
               {"frame", frame},
               {"samples", samples},
@@ -212,21 +261,21 @@ void ConfirmationMachine::Refuse(Decision& d, Timestamp t, const std::string& re
   Emit(d, t, "refused", reason, std::move(evidence));
 }
 
-double ConfirmationMachine::Spread() const {
-  if (samples_.empty()) return 0;
-  const Vec3d mean = sum_mm_ / static_cast<double>(samples_.size());
-  double spread = 0;
-  for (const Sample& s : samples_) spread = std::max(spread, (s.target_mm - mean).norm());
-  return spread;
+DwellSpread ConfirmationMachine::Measure() const {
+  std::vector<Vec3d> v;
+  v.reserve(samples_.size());
+  for (const Sample& s : samples_) v.push_back(s.target_mm);
+  return MeasureDwell(v, options_.spread_quantile, options_.drift_recent_samples);
 }
 
 Json ConfirmationMachine::DwellEvidence(Timestamp t) const {
+  const DwellSpread m = Measure();
   Json j{{"track", dwell_track_},
          {"dwell_s", SecondsBetween(dwell_since_, t)},
          {"samples", samples_.size()},
-         {"spread_mm", Spread()}};
-  if (!samples_.empty())
-    j["mean_target_scanner_mm"] = VecJson(sum_mm_ / static_cast<double>(samples_.size()));
+         {"spread_mm", m.spread_mm},
+         {"drift_mm", m.drift_mm}};
+  if (!samples_.empty()) j["median_target_scanner_mm"] = VecJson(m.centre);
   return j;
 }
 
@@ -281,7 +330,6 @@ void ConfirmationMachine::StartDwell(Decision& d, const WorkflowObservation& obs
   dwell_since_ = obs.t;
   last_ok_frame_ = obs.frame;
   samples_.assign(1, Sample{obs.t, obs.frame, *h.target_scanner_mm, h.ok_score});
-  sum_mm_ = *h.target_scanner_mm;
   last_refusal_.clear();
   Emit(d, obs.t, "pending", "",
        Merge(HandEvidence(h, obs.frame), Json{{"hold_s", options_.hold_s}}));
@@ -292,7 +340,6 @@ void ConfirmationMachine::CancelDwell(Decision& d, Timestamp t, const std::strin
   Json ev = Merge(DwellEvidence(t), evidence);
   state_ = State::kIdle;
   samples_.clear();
-  sum_mm_ = Vec3d::Zero();
   last_refusal_ = reason;  // a refusal for the same reason in the same call would repeat it
   Emit(d, t, "cancelled", reason, std::move(ev));
 }
@@ -352,18 +399,21 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
   bool dropout = false;
   const std::string why = Ineligibility(*mine, &dropout);
   if (!why.empty()) {
-    if (options_.depth_dropouts_are_gaps && dropout && obs.frame - last_ok_frame_ <= options_.max_gap_frames)
+    const bool gap = (options_.depth_dropouts_are_gaps && dropout) ||
+                     (options_.flat_frames_are_gaps && why == "flat hand");
+    if (gap && obs.frame - last_ok_frame_ <= options_.max_gap_frames)
       return;  // no sample from this frame; the OK is still there
     CancelDwell(d, obs.t, why, HandEvidence(*mine, obs.frame));
     TryStart(d, obs, ok_hands, patient_ok);
     return;
   }
   samples_.push_back(Sample{obs.t, obs.frame, *mine->target_scanner_mm, mine->ok_score});
-  sum_mm_ += *mine->target_scanner_mm;
-  const double spread = Spread();
-  if (spread > options_.max_spread_mm) {
+  const DwellSpread m = Measure();
+  if (m.spread_mm > options_.max_spread_mm || m.drift_mm > options_.max_drift_mm) {
     CancelDwell(d, obs.t, "hold still",
-                Merge(frame_ev, Json{{"max_spread_mm", options_.max_spread_mm}}));
+                Merge(frame_ev, Json{{"max_spread_mm", options_.max_spread_mm},
+                                     {"max_drift_mm", options_.max_drift_mm},
+                                     {"cause", m.spread_mm > options_.max_spread_mm ? "spread" : "drift"}}));
     TryStart(d, obs, ok_hands, patient_ok);  // a new dwell from this frame
     return;
   }
@@ -384,10 +434,12 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
 
 void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
   MotionRequest r;
-  r.target_scanner_mm = sum_mm_ / static_cast<double>(samples_.size());
+  const DwellSpread m = Measure();
+  r.target_scanner_mm = m.centre;
   r.track_id = dwell_track_;
   r.dwell_s = SecondsBetween(dwell_since_, obs.t);
-  r.spread_mm = Spread();
+  r.spread_mm = m.spread_mm;
+  r.drift_mm = m.drift_mm;
   r.confirmed_at = obs.t;
   r.frame = obs.frame;
   r.samples = static_cast<int>(samples_.size());
@@ -400,7 +452,6 @@ void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
        Merge(r.ToJson(),
              Json{{"first_frame", samples_.front().frame}, {"min_ok_score", min_score}}));
   samples_.clear();
-  sum_mm_ = Vec3d::Zero();
   state_ = State::kWarning;
   warning_since_ = obs.t;
   start_sent_ = false;
@@ -422,7 +473,6 @@ void ConfirmationMachine::StopRequest(Decision& d, Timestamp t, State to, const 
   const State from = state_;
   if (from != State::kFault) state_ = to;
   samples_.clear();
-  sum_mm_ = Vec3d::Zero();
   Json ev = Merge(Json{{"from", StateName(from)}}, evidence);
   if (request_) ev["request"] = request_->ToJson();
   Emit(d, t, "stop", reason, ev);
@@ -614,7 +664,6 @@ Decision ConfirmationMachine::Reset(Timestamp t, const std::string& reason) {
   clear_since_ = t;
   request_.reset();
   samples_.clear();
-  sum_mm_ = Vec3d::Zero();
   start_sent_ = false;
   last_refusal_.clear();
   Emit(d, t, "reset", reason.empty() ? "reset" : reason, Json{{"from", StateName(from)}});

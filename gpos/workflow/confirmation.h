@@ -47,19 +47,29 @@
 //     depth_dropouts_are_gaps (the default), a frame that only lacks its depth reading ("no
 //     target", "depth invalid", "hand height unknown": the sensor's holes along the fingers come
 //     and go) is a frame without a sample, tolerated like a missed frame (max_gap_frames in a
-//     row). "flat hand", "plane fallback target" and a target that is not finite cancel at once.
+//     row). So, with flat_frames_are_gaps (the default), is a "flat hand" frame of a dwell that
+//     started on a raised hand: the depth through the ring of a hand held still reads the thumb
+//     or a finger now and then (the twin's ok_hold 9: 13-19 mm "above the surface" in 1 frame of
+//     8, between readings of 90-150 mm), while a photo or a screen on the coil reads flat in every
+//     frame and so never starts a dwell. "plane fallback target" and a target that is not finite
+//     cancel at once.
 //   - the track absent: tolerated for max_gap_frames frames by frame id (frames the camera dropped
 //     count); one more and cancelled "withdrawn" (cause "gap"). A different single technician OK
 //     hand instead: cancelled "interrupted" (change of track).
 //   - the OK from the track after a gap > max_gap_frames: cancelled "withdrawn", then a new dwell.
-//   - spread > max_spread_mm: cancelled "hold still", and a new dwell starts on this frame.
-//     spread = the largest distance of any dwell sample (target_scanner_mm of each OK frame) from
-//     the mean of all the samples so far (not a standard deviation: one outlier counts in full).
+//   - spread > max_spread_mm or drift > max_drift_mm: cancelled "hold still", and a new dwell
+//     starts on this frame (MeasureDwell, below, on the samples so far: target_scanner_mm of each
+//     OK frame). spread = the spread_quantile (0.8) of the samples' distances from their median;
+//     drift = the farthest of the medians of the dwell's first, middle and last thirds and of its
+//     latest drift_recent_samples (5) from that median. A hand that moves moves the recent median
+//     at once (a 10 mm step in 3 frames of 5), a slow drift moves the thirds' and the recent
+//     medians apart, and a single depth reading through a finger or the coil's edge (20-60 mm off,
+//     in 5-15 % of the frames of a hand held still: the twin's positives) moves neither.
 //   - t - (first frame's t) >= hold_s, on a frame with the OK: confirmed, if at least
 //     min_ok_fraction of the dwell's frames (by frame id, first to this one: dropped frames count
 //     as without the OK) showed the OK; else cancelled "withdrawn" (cause "ok fraction") and a new
-//     dwell starts on this frame. The request carries the mean target, the track, dwell_s,
-//     spread_mm, the OK frames and confirmed_at = that frame's t.
+//     dwell starts on this frame. The request carries the median target (MeasureDwell's centre),
+//     the track, dwell_s, spread_mm, drift_mm, the OK frames and confirmed_at = that frame's t.
 // A cancelled dwell goes back to idle (nothing was requested; any new dwell is a complete new
 // confirmation) and, in the same call, a new dwell starts if the frame allows one.
 //
@@ -152,8 +162,14 @@ struct ConfirmationOptions {
   int max_gap_frames = 2;                 // frames without the OK tolerated in a dwell; [0, 30]
   bool score_dips_are_gaps = true;        // a frame under ok_threshold is a frame without the OK (above)
   bool depth_dropouts_are_gaps = true;    // a frame without a depth reading is a frame without a sample
+  bool flat_frames_are_gaps = true;       // so is a "flat hand" frame inside a dwell (above)
   double min_ok_fraction = 0.8;           // of the dwell's frames showing the OK, to confirm; [0, 1]
   double max_spread_mm = 10.0;            // target spread during the dwell (rule 6); > 0
+  // Rule 6's spread: this quantile of the samples' distances from their median; (0, 1]. 1: the
+  // largest (one outlier counts in full; v4 and before measured it from the mean).
+  double spread_quantile = 0.8;
+  double max_drift_mm = 10.0;             // thirds' and latest samples' medians from the median; > 0
+  int drift_recent_samples = 5;           // the latest samples whose median is checked; [1, 30]
   double ok_threshold = 0.5;              // ok_score needed for "OK"; (0, 1]
   double min_hand_height_mm = 30.0;       // above the surface (rules 7, 8); >= 0
   double min_depth_valid_fraction = 0.3;  // around the ring (rule 8); [0, 1]
@@ -193,14 +209,28 @@ struct ConfirmationOptions {
   Json ToJson() const;                    // for the audit header
 };
 
+// Rule 6 on a dwell's targets, in order (ConfirmationOptions' spread_quantile, recent samples).
+// centre: the component-wise median (the request's target). spread: the quantile of the distances
+// from the centre, element floor(quantile * (n - 1)) of them sorted. drift: the largest distance
+// from the centre of the medians of the first, middle and last thirds (from n >= 3 * recent on;
+// sizes n / 3, the rest in the middle) and of the last `recent` samples (all of them when
+// fewer). Empty: zeros.
+struct DwellSpread {
+  Vec3d centre = Vec3d::Zero();
+  double spread_mm = 0;
+  double drift_mm = 0;
+};
+DwellSpread MeasureDwell(const std::vector<Vec3d>& targets, double quantile, int recent);
+
 enum class State { kIdle, kPending, kConfirmed, kWarning, kMoving, kDone, kCancelled, kFault };
 const char* StateName(State s);  // "idle", "pending", ...
 
 struct MotionRequest {
-  Vec3d target_scanner_mm = Vec3d::Zero();  // mean of the dwell samples, scanner frame, mm
+  Vec3d target_scanner_mm = Vec3d::Zero();  // median of the dwell samples, scanner frame, mm
   int64_t track_id = 0;                     // the confirming hand
   double dwell_s = 0;                       // confirmed_at - first dwell frame, s
-  double spread_mm = 0;                     // max distance of a sample from the mean, mm
+  double spread_mm = 0;                     // MeasureDwell's spread of the samples, mm
+  double drift_mm = 0;                      // MeasureDwell's drift of the samples, mm
   Timestamp confirmed_at;                   // the confirming frame's t
   FrameId frame = 0;                        // the confirming frame
   int samples = 0;                          // OK frames in the dwell
@@ -275,7 +305,7 @@ class ConfirmationMachine {
   void StopRequest(Decision& d, Timestamp t, State to, const std::string& reason,
                    const Json& evidence = Json::object());
   void MaybeStartMotion(Decision& d, Timestamp t);
-  double Spread() const;
+  DwellSpread Measure() const;  // MeasureDwell on samples_
   Json DwellEvidence(Timestamp t) const;
   // A technician OK hand and another OK hand (technician, or raised and marked the patient's).
   bool SecondOperator(const std::vector<const HandCandidate*>& ok_hands) const;
@@ -300,7 +330,6 @@ class ConfirmationMachine {
   Timestamp dwell_since_;
   FrameId last_ok_frame_ = 0;
   std::vector<Sample> samples_;
-  Vec3d sum_mm_ = Vec3d::Zero();
 
   // After confirmation.
   std::optional<MotionRequest> request_;

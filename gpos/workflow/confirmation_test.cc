@@ -1,6 +1,7 @@
 // ConfirmationMachine: the (state, event) -> state table; exact dwell boundaries in microseconds
 // (2.999 s pending, 3.000 s confirmed); the frame-gap rule (2 missing frames continue, 3 reset);
-// change of track, score under threshold; spread 9.9 mm confirms, 10.1 mm "hold still"; one
+// change of track, score under threshold; depth glitches confirm at the median, a 9.9 mm move
+// confirms, 10.1 mm "hold still"; one
 // operator only; patient hands, plane-fallback targets and flat hands never pend; re-arm only
 // after the hand has left; the warning's 1 s; fault and cancel latched until Reset, which never
 // leads to moving; operator stop; hold-mode enable lost after > max_gap_frames, trigger mode not;
@@ -282,7 +283,7 @@ TEST(ConfirmationTest, NonFiniteScoreOrPatientFlagEndsTheDwellAtOnce) {
   EXPECT_TRUE(dr.Frame({patient}).has_event("cancelled"));
 }
 
-TEST(ConfirmationTest, DepthDropoutsOfTwoFramesContinueFlatHandCancelsAtOnce) {
+TEST(ConfirmationTest, DepthDropoutsAndFlatReadingsOfTwoFramesContinueTheThirdCancels) {
   Driver dr;
   for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
   HandCandidate no_target = Tech();
@@ -298,21 +299,38 @@ TEST(ConfirmationTest, DepthDropoutsOfTwoFramesContinueFlatHandCancelsAtOnce) {
   Decision d = dr.Frame({holes});  // the third frame in a row without a sample
   ASSERT_TRUE(d.has_event("cancelled"));
   EXPECT_EQ(d.events[0].reason, "depth invalid");
-  // A flat hand (a photo) is evidence, not a dropout: the first frame cancels.
+  // A flat reading inside a dwell (the ring's depth on a finger) is a frame without a sample too;
+  // three in a row cancel "flat hand".
   for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
   HandCandidate flat = Tech();
   flat.hand_height_mm = 3.0;
+  EXPECT_TRUE(dr.Frame({flat}).events.empty());
+  EXPECT_TRUE(dr.Frame({holes}).events.empty());
   d = dr.Frame({flat});
   ASSERT_TRUE(d.has_event("cancelled"));
   EXPECT_EQ(d.events[0].reason, "flat hand");
-  // And without the option the first dropout cancels.
-  ConfirmationOptions o;
-  o.depth_dropouts_are_gaps = false;
-  Driver strict(o);
-  for (int k = 0; k < 30; ++k) strict.Frame({Tech()});
-  d = strict.Frame({holes});
-  ASSERT_TRUE(d.has_event("cancelled"));
-  EXPECT_EQ(d.events[0].reason, "depth invalid");
+  // And a flat hand never starts a dwell (a photo reads flat in every frame).
+  EXPECT_EQ(dr.m.state(), State::kIdle);
+  for (int k = 0; k < 10; ++k) EXPECT_FALSE(dr.Frame({flat}).has_event("pending"));
+  // Without the options the first dropout, or the first flat frame, cancels.
+  {
+    ConfirmationOptions o;
+    o.depth_dropouts_are_gaps = false;
+    Driver strict(o);
+    for (int k = 0; k < 30; ++k) strict.Frame({Tech()});
+    d = strict.Frame({holes});
+    ASSERT_TRUE(d.has_event("cancelled"));
+    EXPECT_EQ(d.events[0].reason, "depth invalid");
+  }
+  {
+    ConfirmationOptions o;
+    o.flat_frames_are_gaps = false;
+    Driver strict(o);
+    for (int k = 0; k < 30; ++k) strict.Frame({Tech()});
+    d = strict.Frame({flat});
+    ASSERT_TRUE(d.has_event("cancelled"));
+    EXPECT_EQ(d.events[0].reason, "flat hand");
+  }
 }
 
 TEST(ConfirmationTest, StrictScoreRuleWhenDipsAreNotGaps) {
@@ -367,31 +385,115 @@ TEST(ConfirmationTest, TooFewOkFramesInTheDwellDoNotConfirm) {
 
 // ---- spread ------------------------------------------------------------------------------------
 
-// 90 frames at one target, then the confirming frame (3.000 s) offset by d: with n = 91 samples
-// the spread (largest distance from the mean) is d * 90 / 91.
-Decision ConfirmWithLastOffset(Driver& dr, double spread_mm) {
+// MeasureDwell by hand: the median, the quantile's element, the thirds and the latest samples.
+TEST(MeasureDwellTest, MedianQuantileAndDrift) {
+  EXPECT_EQ(MeasureDwell({}, 0.8, 5).spread_mm, 0.0);
+  {
+    const DwellSpread m = MeasureDwell({Vec3d(1, 2, 3)}, 0.8, 5);
+    EXPECT_EQ(m.centre, Vec3d(1, 2, 3));
+    EXPECT_EQ(m.spread_mm, 0.0);
+    EXPECT_EQ(m.drift_mm, 0.0);
+  }
+  {
+    // Even count: the mean of the middle two, per axis.
+    const DwellSpread m = MeasureDwell({Vec3d(0, 0, 0), Vec3d(2, 0, 4), Vec3d(4, 0, 0), Vec3d(6, 0, 8)}, 1.0, 30);
+    EXPECT_EQ(m.centre, Vec3d(3, 0, 2));
+    EXPECT_NEAR(m.spread_mm, std::hypot(3.0, 6.0), 1e-12);  // (6, 0, 8) is the farthest
+  }
+  // Ten samples at the origin, one 40 mm off (a depth reading through a finger): distances
+  // 0 x 10, 40. The 0.8 quantile is element floor(0.8 * 10) = 8: 0; the 1.0 quantile is 40.
+  std::vector<Vec3d> v(10, Vec3d::Zero());
+  v.insert(v.begin() + 4, Vec3d(0, 0, 40));
+  EXPECT_EQ(MeasureDwell(v, 0.8, 5).spread_mm, 0.0);
+  EXPECT_EQ(MeasureDwell(v, 1.0, 5).spread_mm, 40.0);
+  EXPECT_EQ(MeasureDwell(v, 0.8, 5).drift_mm, 0.0);  // one sample moves no median
+  // The latest three of eleven 12 mm off: the latest five's median moves (the thirds count from
+  // 15 samples on).
+  std::vector<Vec3d> w(8, Vec3d::Zero());
+  for (int k = 0; k < 3; ++k) w.push_back(Vec3d(12, 0, 0));
+  const DwellSpread mw = MeasureDwell(w, 0.8, 5);
+  EXPECT_EQ(mw.centre, Vec3d::Zero());
+  EXPECT_EQ(mw.drift_mm, 12.0);
+  EXPECT_EQ(MeasureDwell(w, 0.8, 1).drift_mm, 12.0);
+  // With recent = 3 the thirds count (11 >= 9; sizes 3, 5, 3): the last third is all off too.
+  EXPECT_EQ(MeasureDwell(w, 0.8, 3).drift_mm, 12.0);
+  // A glitch alone in a short last third is no drift: 5 samples, the last 40 mm off.
+  std::vector<Vec3d> g(4, Vec3d::Zero());
+  g.push_back(Vec3d(0, 0, 40));
+  EXPECT_EQ(MeasureDwell(g, 0.8, 5).drift_mm, 0.0);
+  EXPECT_EQ(MeasureDwell(g, 0.8, 1).drift_mm, 40.0);  // recent 1: the latest sample itself
+  // A linear drift of 0..D over n samples: the thirds' medians at about D/6 and 5D/6, the centre
+  // at D/2, the latest five's at about D: drift ~ D/2, as the old largest-distance-from-the-mean.
+  std::vector<Vec3d> lin;
+  for (int k = 0; k <= 90; ++k) lin.push_back(Vec3d(0, 0, 20.0 * k / 90.0));
+  const DwellSpread ml = MeasureDwell(lin, 0.8, 5);
+  EXPECT_NEAR(ml.centre.z(), 10.0, 1e-9);
+  EXPECT_NEAR(ml.drift_mm, 20.0 * 88 / 90.0 - 10.0, 1e-9);  // the latest five's median: sample 88
+}
+
+// 91 frames over 3.000 s at one target, every fifth (18 of them) read `glitch_mm` off, as a depth
+// reading through a finger does; the request's target is the median and its spread the 0.8
+// quantile, so they confirm at the target; with spread_quantile 1 (the largest) they do not.
+Decision HoldWithGlitches(Driver& dr, double glitch_mm) {
   const Vec3d p0(10, 50, -300);
   dr.Frame({Tech(kTrack, p0)});
   const int64_t t0 = dr.t_us;
-  for (int k = 1; k < 90; ++k) dr.Frame({Tech(kTrack, p0)});
-  const double d = spread_mm * 91.0 / 90.0;
-  return dr.FrameAt(t0 + 3'000'000, {Tech(kTrack, p0 + Vec3d(0, 0, d))});
+  Decision d;
+  for (int k = 1; k <= 90; ++k) {
+    const Vec3d t = k % 5 == 4 ? p0 + Vec3d(0, 0, glitch_mm) : p0;
+    d = k < 90 ? dr.Frame({Tech(kTrack, t)}) : dr.FrameAt(t0 + 3'000'000, {Tech(kTrack, t)});
+    if (d.has_event("cancelled")) return d;
+  }
+  return d;
 }
 
-TEST(ConfirmationTest, Spread9p9ConfirmsAnd10p1SaysHoldStill) {
+TEST(ConfirmationTest, OccasionalDepthGlitchesConfirmAtTheMedian) {
   {
     Driver dr;
-    Decision d = ConfirmWithLastOffset(dr, 9.9);
+    Decision d = HoldWithGlitches(dr, 40.0);
     ASSERT_TRUE(d.has_event("confirmed"));
-    EXPECT_NEAR(dr.m.request()->spread_mm, 9.9, 1e-9);
-    EXPECT_NEAR(dr.m.request()->target_scanner_mm.z(), -300 + 9.9 / 90.0, 1e-9);  // the mean
+    EXPECT_EQ(dr.m.request()->target_scanner_mm, Vec3d(10, 50, -300));  // the mean would be 7.9 mm off
+    EXPECT_EQ(dr.m.request()->spread_mm, 0.0);
+    EXPECT_EQ(dr.m.request()->drift_mm, 0.0);
+  }
+  {
+    ConfirmationOptions o;
+    o.spread_quantile = 1.0;
+    Driver dr(o);
+    Decision d = HoldWithGlitches(dr, 40.0);
+    ASSERT_TRUE(d.has_event("cancelled"));
+    EXPECT_EQ(d.events[0].reason, "hold still");
+    EXPECT_EQ(d.events[0].evidence["cause"], "spread");
+  }
+}
+
+// 88 frames at one target, then the hand moves by d for the last three (2.933-3.000 s): the
+// latest five's median moves by d. 9.9 mm confirms (at the old target), 10.1 mm "hold still".
+Decision ConfirmWithLastMove(Driver& dr, double d_mm) {
+  const Vec3d p0(10, 50, -300);
+  dr.Frame({Tech(kTrack, p0)});
+  const int64_t t0 = dr.t_us;
+  for (int k = 1; k < 88; ++k) dr.Frame({Tech(kTrack, p0)});
+  dr.Frame({Tech(kTrack, p0 + Vec3d(0, 0, d_mm))});
+  dr.Frame({Tech(kTrack, p0 + Vec3d(0, 0, d_mm))});
+  return dr.FrameAt(t0 + 3'000'000, {Tech(kTrack, p0 + Vec3d(0, 0, d_mm))});
+}
+
+TEST(ConfirmationTest, AMove9p9ConfirmsAnd10p1SaysHoldStill) {
+  {
+    Driver dr;
+    Decision d = ConfirmWithLastMove(dr, 9.9);
+    ASSERT_TRUE(d.has_event("confirmed"));
+    EXPECT_NEAR(dr.m.request()->drift_mm, 9.9, 1e-9);
+    EXPECT_EQ(dr.m.request()->target_scanner_mm, Vec3d(10, 50, -300));  // the median
   }
   {
     Driver dr;
-    Decision d = ConfirmWithLastOffset(dr, 10.1);
+    Decision d = ConfirmWithLastMove(dr, 10.1);
     ASSERT_EQ(Kinds(d), (std::vector<std::string>{"cancelled", "pending"}));
     EXPECT_EQ(d.events[0].reason, "hold still");
-    EXPECT_NEAR(d.events[0].evidence["spread_mm"].get<double>(), 10.1, 1e-9);
+    EXPECT_EQ(d.events[0].evidence["cause"], "drift");
+    EXPECT_NEAR(d.events[0].evidence["drift_mm"].get<double>(), 10.1, 1e-9);
     EXPECT_EQ(dr.m.state(), State::kPending);  // restarted from this frame
     EXPECT_FALSE(dr.m.request().has_value());
   }
@@ -912,6 +1014,13 @@ TEST(ConfirmationTest, OptionsAreValidated) {
   bad([](ConfirmationOptions& o) { o.hold_s = std::nan(""); }, "hold_s");
   bad([](ConfirmationOptions& o) { o.max_gap_frames = -1; }, "max_gap_frames");
   bad([](ConfirmationOptions& o) { o.max_spread_mm = 0; }, "max_spread_mm");
+  bad([](ConfirmationOptions& o) { o.spread_quantile = 0; }, "spread_quantile");
+  bad([](ConfirmationOptions& o) { o.spread_quantile = 1.01; }, "spread_quantile");
+  bad([](ConfirmationOptions& o) { o.spread_quantile = NAN; }, "spread_quantile");
+  bad([](ConfirmationOptions& o) { o.max_drift_mm = 0; }, "max_drift_mm");
+  bad([](ConfirmationOptions& o) { o.max_drift_mm = INFINITY; }, "max_drift_mm");
+  bad([](ConfirmationOptions& o) { o.drift_recent_samples = 0; }, "drift_recent_samples");
+  bad([](ConfirmationOptions& o) { o.drift_recent_samples = 31; }, "drift_recent_samples");
   bad([](ConfirmationOptions& o) { o.min_ok_fraction = 1.01; }, "min_ok_fraction");
   bad([](ConfirmationOptions& o) { o.min_ok_fraction = std::nan(""); }, "min_ok_fraction");
   bad([](ConfirmationOptions& o) { o.ok_threshold = 1.5; }, "ok_threshold");
@@ -1204,19 +1313,22 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
       if (!(h.depth_valid_fraction >= o.min_depth_valid_fraction)) return true;
       return !h.hand_height_mm.has_value() || !std::isfinite(*h.hand_height_mm);
     };
-    if (dip || (mine && o.depth_dropouts_are_gaps && mine->technician && is_ok(*mine) && !eligible(*mine) &&
-                dropout(*mine)))
+    // So is a flat reading (flat_frames_are_gaps), the only other reason left.
+    auto flat_gap = [&](const HandCandidate& h) {
+      return o.flat_frames_are_gaps && !dropout(h) && h.target_from_depth && h.target_scanner_mm->allFinite();
+    };
+    if (dip || (mine && mine->technician && is_ok(*mine) && !eligible(*mine) &&
+                ((o.depth_dropouts_are_gaps && dropout(*mine)) || flat_gap(*mine))))
       mine = nullptr;
     if (mine && !eligible(*mine)) return "the track not eligible during the dwell";
     if (mine) {
       if (last_ok >= 0 && e.obs.frame - last_ok - 1 > o.max_gap_frames) return "gap in the dwell";
       last_ok = e.obs.frame;
       targets.push_back(*mine->target_scanner_mm);
-      Vec3d mean = Vec3d::Zero();
-      for (const Vec3d& v : targets) mean += v;
-      mean /= static_cast<double>(targets.size());
-      for (const Vec3d& v : targets)
-        if ((v - mean).norm() > o.max_spread_mm) return "spread over the limit during the dwell";
+      // MeasureDwell's own values are pinned by the MeasureDwell tests above.
+      const DwellSpread m = MeasureDwell(targets, o.spread_quantile, o.drift_recent_samples);
+      if (m.spread_mm > o.max_spread_mm) return "spread over the limit during the dwell";
+      if (m.drift_mm > o.max_drift_mm) return "drift over the limit during the dwell";
     } else if (last_ok >= 0 && e.obs.frame - last_ok > o.max_gap_frames) {
       return "gap in the dwell";
     }
@@ -1232,11 +1344,8 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     if (static_cast<double>(targets.size()) < o.min_ok_fraction * static_cast<double>(last - first + 1))
       return "too few OK frames in the dwell";
   }
-  Vec3d mean = Vec3d::Zero();
-  for (const Vec3d& v : targets) mean += v;
-  mean /= static_cast<double>(targets.size());
-  if (!mean.isApprox(r.target_scanner_mm, 1e-9) && (mean - r.target_scanner_mm).norm() > 1e-9)
-    return "request target is not the dwell mean";
+  const Vec3d centre = MeasureDwell(targets, o.spread_quantile, o.drift_recent_samples).centre;
+  if ((centre - r.target_scanner_mm).norm() > 1e-9) return "request target is not the dwell median";
   // The warning: from i_c to the start, no action, no stale tick, frames good, enable held.
   int64_t last_enable_t = r.confirmed_at.us;
   for (size_t i = static_cast<size_t>(i_c) + 1; i <= k_start; ++i) {
@@ -1306,6 +1415,7 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     o.rearm_clear_s = (rng() % 2) ? 1.0 : 0.3;
     o.score_dips_are_gaps = rng() % 4 != 0;
     o.depth_dropouts_are_gaps = rng() % 4 != 0;
+    o.flat_frames_are_gaps = rng() % 4 != 0;
     const double fractions[] = {0.0, 0.8, 0.95};
     o.min_ok_fraction = fractions[rng() % 3];
     o.raised_patient_ok_is_operator = episode % 7 != 3;
