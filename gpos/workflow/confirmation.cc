@@ -129,6 +129,11 @@ Status ConfirmationOptions::Validate() const {
     os << "max_gap_frames must be in [0, 30], got " << max_gap_frames;
   else if (!(min_ok_fraction >= 0 && min_ok_fraction <= 1))
     os << "min_ok_fraction must be in [0, 1], got " << min_ok_fraction;
+  else if (!(min_sample_fraction >= 0 && min_sample_fraction <= 1))
+    os << "min_sample_fraction must be in [0, 1], got " << min_sample_fraction;
+  else if (max_depth_gap_frames < max_gap_frames || max_depth_gap_frames > 30)
+    os << "max_depth_gap_frames must be in [max_gap_frames = " << max_gap_frames << ", 30], got "
+       << max_depth_gap_frames;
   else if (!(finite(max_spread_mm) && max_spread_mm > 0))
     os << "max_spread_mm must be finite and > 0, got " << max_spread_mm;
   else if (!(spread_quantile > 0 && spread_quantile <= 1))
@@ -152,6 +157,13 @@ Status ConfirmationOptions::Validate() const {
        << ", got " << raised_patient_max_height_mm;
   else if (!(finite(operator_clear_s) && operator_clear_s >= 0 && operator_clear_s <= 10))
     os << "operator_clear_s must be in [0, 10], got " << operator_clear_s;
+  else if (!(weak_second_ok_threshold >= 0 && weak_second_ok_threshold < ok_threshold))
+    os << "weak_second_ok_threshold must be in [0, ok_threshold = " << ok_threshold << "), got "
+       << weak_second_ok_threshold;
+  else if (weak_second_ok_frames < 1 || weak_second_ok_frames > 300)
+    os << "weak_second_ok_frames must be in [1, 300], got " << weak_second_ok_frames;
+  else if (!(weak_second_ok_fraction > 0 && weak_second_ok_fraction <= 1))
+    os << "weak_second_ok_fraction must be in (0, 1], got " << weak_second_ok_fraction;
   else if (!(finite(max_frame_age_s) && max_frame_age_s > 0))
     os << "max_frame_age_s must be finite and > 0, got " << max_frame_age_s;
   else if (!(enable_ok_threshold > 0 && enable_ok_threshold <= ok_threshold))
@@ -170,6 +182,8 @@ Json ConfirmationOptions::ToJson() const {
               {"depth_dropouts_are_gaps", depth_dropouts_are_gaps},
               {"flat_frames_are_gaps", flat_frames_are_gaps},
               {"min_ok_fraction", min_ok_fraction},
+              {"min_sample_fraction", min_sample_fraction},
+              {"max_depth_gap_frames", max_depth_gap_frames},
               {"max_spread_mm", max_spread_mm},
               {"spread_quantile", spread_quantile},
               {"max_drift_mm", max_drift_mm},
@@ -185,7 +199,10 @@ Json ConfirmationOptions::ToJson() const {
               {"enable_max_gap_s", enable_max_gap_s},
               {"raised_patient_ok_is_operator", raised_patient_ok_is_operator},
               {"raised_patient_max_height_mm", raised_patient_max_height_mm},
-              {"operator_clear_s", operator_clear_s}};
+              {"operator_clear_s", operator_clear_s},
+              {"weak_second_ok_threshold", weak_second_ok_threshold},
+              {"weak_second_ok_frames", weak_second_ok_frames},
+              {"weak_second_ok_fraction", weak_second_ok_fraction}};
 }
 
 Json MotionRequest::ToJson() const {
@@ -280,7 +297,7 @@ Json ConfirmationMachine::DwellEvidence(Timestamp t) const {
 }
 
 bool ConfirmationMachine::SecondOperator(const std::vector<const HandCandidate*>& ok_hands) const {
-  return !ok_hands.empty() && ok_hands.size() + raised_patient_ok_.size() >= 2;
+  return !ok_hands.empty() && (ok_hands.size() + raised_patient_ok_.size() >= 2 || weak_second_);
 }
 
 Json ConfirmationMachine::OperatorsEvidence(FrameId frame,
@@ -289,6 +306,12 @@ Json ConfirmationMachine::OperatorsEvidence(FrameId frame,
   for (const HandCandidate* h : ok_hands) tracks.push_back(h->track_id);
   Json j{{"frame", frame}, {"tracks", tracks}};
   if (!raised_patient_ok_.empty()) j["patient_marked"] = raised_patient_ok_;
+  if (weak_second_) {
+    const int64_t n = std::count(weak_second_history_.begin(), weak_second_history_.end(), true);
+    j["weak_second"] = Json{{"tracks", weak_second_tracks_},
+                            {"frames", n},
+                            {"of_frames", weak_second_history_.size()}};
+  }
   return j;
 }
 
@@ -329,6 +352,8 @@ void ConfirmationMachine::StartDwell(Decision& d, const WorkflowObservation& obs
   dwell_track_ = h.track_id;
   dwell_since_ = obs.t;
   last_ok_frame_ = obs.frame;
+  last_seen_frame_ = obs.frame;
+  seen_frames_ = 1;
   samples_.assign(1, Sample{obs.t, obs.frame, *h.target_scanner_mm, h.ok_score});
   last_refusal_.clear();
   Emit(d, obs.t, "pending", "",
@@ -361,9 +386,9 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
   if (mine && !(mine->technician && IsOk(*mine))) {
     // A frame without the OK from the dwell's track: tolerated like a missed frame when scores
     // may dip (finite, still a technician), else the dwell ends here.
-    const FrameId without = obs.frame - last_ok_frame_;  // this frame included
+    const FrameId without = obs.frame - last_seen_frame_;  // this frame included
     if (options_.score_dips_are_gaps && mine->technician && std::isfinite(mine->ok_score) &&
-        without <= options_.max_gap_frames) {
+        without <= options_.max_gap_frames && obs.frame - last_ok_frame_ <= options_.max_depth_gap_frames) {
       if (ok_hands.empty()) return;  // tolerated
       // Another hand shows the OK while this one dips: a change of track, as when it is absent.
       CancelDwell(d, obs.t, "interrupted",
@@ -383,13 +408,15 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
       TryStart(d, obs, ok_hands, patient_ok);
       return;
     }
-    const FrameId missed = obs.frame - last_ok_frame_;
-    if (missed > options_.max_gap_frames)
+    const FrameId missed = obs.frame - last_seen_frame_;
+    if (missed > options_.max_gap_frames || obs.frame - last_ok_frame_ > options_.max_depth_gap_frames)
       CancelDwell(d, obs.t, "withdrawn",
                   Merge(frame_ev, Json{{"cause", "gap"}, {"missed_frames", missed}}));
     return;  // else a tolerated gap
   }
-  const FrameId missed = obs.frame - last_ok_frame_ - 1;
+  // The track shows the OK in this frame: frames dropped since it was last seen are frames
+  // without it.
+  const FrameId missed = obs.frame - last_seen_frame_ - 1;
   if (missed > options_.max_gap_frames) {
     CancelDwell(d, obs.t, "withdrawn",
                 Merge(frame_ev, Json{{"cause", "gap"}, {"missed_frames", missed}}));
@@ -401,9 +428,18 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
   if (!why.empty()) {
     const bool gap = (options_.depth_dropouts_are_gaps && dropout) ||
                      (options_.flat_frames_are_gaps && why == "flat hand");
-    if (gap && obs.frame - last_ok_frame_ <= options_.max_gap_frames)
+    if (gap && obs.frame - last_ok_frame_ <= options_.max_depth_gap_frames) {
+      last_seen_frame_ = obs.frame;
+      ++seen_frames_;
       return;  // no sample from this frame; the OK is still there
+    }
     CancelDwell(d, obs.t, why, HandEvidence(*mine, obs.frame));
+    TryStart(d, obs, ok_hands, patient_ok);
+    return;
+  }
+  if (obs.frame - last_ok_frame_ - 1 > options_.max_depth_gap_frames) {  // dropped frames, then a sample
+    CancelDwell(d, obs.t, "withdrawn",
+                Merge(frame_ev, Json{{"cause", "gap"}, {"missed_frames", obs.frame - last_ok_frame_ - 1}}));
     TryStart(d, obs, ok_hands, patient_ok);
     return;
   }
@@ -418,13 +454,18 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
     return;
   }
   last_ok_frame_ = obs.frame;
+  last_seen_frame_ = obs.frame;
+  ++seen_frames_;
   if (obs.t.us - dwell_since_.us >= hold_us_) {
     const int64_t frames = DwellFrames(obs);
-    const double fraction = static_cast<double>(samples_.size()) / static_cast<double>(frames);
-    if (fraction < options_.min_ok_fraction) {
+    const double fraction = static_cast<double>(seen_frames_) / static_cast<double>(frames);
+    const double sample_fraction = static_cast<double>(samples_.size()) / static_cast<double>(frames);
+    if (fraction < options_.min_ok_fraction || sample_fraction < options_.min_sample_fraction) {
       CancelDwell(d, obs.t, "withdrawn",
-                  Merge(frame_ev, Json{{"cause", "ok fraction"}, {"ok_frames", samples_.size()},
-                                       {"dwell_frames", frames}, {"min_ok_fraction", options_.min_ok_fraction}}));
+                  Merge(frame_ev, Json{{"cause", "ok fraction"}, {"ok_frames", seen_frames_},
+                                       {"sample_frames", samples_.size()}, {"dwell_frames", frames},
+                                       {"min_ok_fraction", options_.min_ok_fraction},
+                                       {"min_sample_fraction", options_.min_sample_fraction}}));
       TryStart(d, obs, ok_hands, patient_ok);
       return;
     }
@@ -531,6 +572,25 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
         raised_patient_ok_.push_back(h.track_id);
     }
   }
+  // A weak second OK (weak_second_ok_threshold), and whether it is sustained.
+  weak_second_tracks_.clear();
+  if (options_.weak_second_ok_threshold > 0 && ok_hands.size() == 1) {
+    for (const HandCandidate& h : obs.hands) {
+      if (&h == ok_hands.front() || !std::isfinite(h.ok_score) || h.ok_score < options_.weak_second_ok_threshold)
+        continue;
+      const bool raised = options_.raised_patient_ok_is_operator && h.hand_height_mm &&
+                          std::isfinite(*h.hand_height_mm) && *h.hand_height_mm >= options_.min_hand_height_mm &&
+                          *h.hand_height_mm <= options_.raised_patient_max_height_mm;
+      if (h.technician || raised) weak_second_tracks_.push_back(h.track_id);
+    }
+  }
+  weak_second_history_.push_back(!weak_second_tracks_.empty());
+  if (weak_second_history_.size() > static_cast<size_t>(options_.weak_second_ok_frames))
+    weak_second_history_.erase(weak_second_history_.begin());
+  const auto weak_frames = std::count(weak_second_history_.begin(), weak_second_history_.end(), true);
+  weak_second_ = !weak_second_tracks_.empty() &&
+                 weak_second_history_.size() == static_cast<size_t>(options_.weak_second_ok_frames) &&
+                 static_cast<double>(weak_frames) >= options_.weak_second_ok_fraction * options_.weak_second_ok_frames;
   if (!ok_hands.empty()) clear_since_ = obs.t;
   if (SecondOperator(ok_hands)) last_second_ok_ = obs.t;
   const bool clear = ok_hands.empty() && obs.t.us - clear_since_.us >= rearm_us_;

@@ -27,7 +27,9 @@
 // and >= min_hand_height_mm ("flat hand": a photo or a screen). Two or more technician OK hands in
 // one frame, eligible or not, refuse with "one operator only" (a photo next to a real hand must
 // not leave the real hand free to confirm); so does a technician OK hand beside a raised OK hand
-// marked the patient's (raised_patient_ok_is_operator); and no dwell starts until such a frame
+// marked the patient's (raised_patient_ok_is_operator); so does a technician OK hand beside a
+// second hand (a technician's, or a raised patient-marked one) whose OK score stays at or above
+// weak_second_ok_threshold in most recent frames (below); and no dwell starts until such a frame
 // is operator_clear_s old. Refusals are rate-limited: a refused event is emitted
 // when the reason changes, not on every frame.
 //
@@ -46,8 +48,9 @@
 //   - the same track OK but no longer eligible: cancelled with the refusal reason; except, with
 //     depth_dropouts_are_gaps (the default), a frame that only lacks its depth reading ("no
 //     target", "depth invalid", "hand height unknown": the sensor's holes along the fingers come
-//     and go) is a frame without a sample, tolerated like a missed frame (max_gap_frames in a
-//     row). So, with flat_frames_are_gaps (the default), is a "flat hand" frame of a dwell that
+//     and go) is a frame without a sample, tolerated for max_depth_gap_frames (6) in a row, of
+//     which the OK itself may be missing for max_gap_frames (a depth hole is not a withdrawn
+//     hand: the OK is still seen). So, with flat_frames_are_gaps (the default), is a "flat hand" frame of a dwell that
 //     started on a raised hand: the depth through the ring of a hand held still reads the thumb
 //     or a finger now and then (the twin's ok_hold 9: 13-19 mm "above the surface" in 1 frame of
 //     8, between readings of 90-150 mm), while a photo or a screen on the coil reads flat in every
@@ -63,11 +66,12 @@
 //     drift = the farthest of the medians of the dwell's first, middle and last thirds and of its
 //     latest drift_recent_samples (5) from that median. A hand that moves moves the recent median
 //     at once (a 10 mm step in 3 frames of 5), a slow drift moves the thirds' and the recent
-//     medians apart, and a single depth reading through a finger or the coil's edge (20-60 mm off,
-//     in 5-15 % of the frames of a hand held still: the twin's positives) moves neither.
+//     medians apart, and a single depth reading through a finger or the coil's edge (13-111 mm
+//     off at the 95th percentile in 12 of 23 of the twin's positive runs) moves neither.
 //   - t - (first frame's t) >= hold_s, on a frame with the OK: confirmed, if at least
 //     min_ok_fraction of the dwell's frames (by frame id, first to this one: dropped frames count
-//     as without the OK) showed the OK; else cancelled "withdrawn" (cause "ok fraction") and a new
+//     as without the OK) showed the OK and at least min_sample_fraction gave a sample; else
+//     cancelled "withdrawn" (cause "ok fraction") and a new
 //     dwell starts on this frame. The request carries the median target (MeasureDwell's centre),
 //     the track, dwell_s, spread_mm, drift_mm, the OK frames and confirmed_at = that frame's t.
 // A cancelled dwell goes back to idle (nothing was requested; any new dwell is a complete new
@@ -164,6 +168,12 @@ struct ConfirmationOptions {
   bool depth_dropouts_are_gaps = true;    // a frame without a depth reading is a frame without a sample
   bool flat_frames_are_gaps = true;       // so is a "flat hand" frame inside a dwell (above)
   double min_ok_fraction = 0.8;           // of the dwell's frames showing the OK, to confirm; [0, 1]
+  // Of the dwell's frames with a sample (the OK and a depth target), to confirm; [0, 1].
+  double min_sample_fraction = 0.6;
+  // Frames in a row without a sample while the track still shows the OK (depth dropouts, flat
+  // readings: above), before the dwell ends; [max_gap_frames, 30]. The OK itself may still be
+  // missing for no more than max_gap_frames of them.
+  int max_depth_gap_frames = 6;
   double max_spread_mm = 10.0;            // target spread during the dwell (rule 6); > 0
   // Rule 6's spread: this quantile of the samples' distances from their median; (0, 1]. 1: the
   // largest (one outlier counts in full; v4 and before measured it from the mean).
@@ -205,6 +215,19 @@ struct ConfirmationOptions {
   // otherwise lets a new dwell start in every gap, prompting and cancelling several times a
   // second; and a dwell must not grow in the gaps of a second operator. [0, 10].
   double operator_clear_s = 0.5;
+  // A second operator whose OK the gesture model scores low: in a frame with exactly one technician
+  // OK hand, another hand (a technician's, or a patient-marked one raised as above, with
+  // raised_patient_ok_is_operator) with ok_score >= weak_second_ok_threshold is a weak second OK;
+  // when at least weak_second_ok_fraction of the last weak_second_ok_frames good frames had one,
+  // that frame counts as one with a second OK hand ("one operator only", evidence "weak_second").
+  // A sustained score, not a single frame: a hand at rest or at work scores 0.00-0.05, and its
+  // isolated frames up to 0.6 (the twin's positives); a second technician's OK held over the
+  // patient, marked the patient's, scored 0.15-0.50 in 75 % of 135 frames (two_ok 100277, which
+  // moved without this). 0 turns it off; threshold in [0, ok_threshold), frames [1, 300],
+  // fraction (0, 1].
+  double weak_second_ok_threshold = 0.15;
+  int weak_second_ok_frames = 15;
+  double weak_second_ok_fraction = 0.6;
   Status Validate() const;                // the message names the field and its value
   Json ToJson() const;                    // for the audit header
 };
@@ -324,11 +347,16 @@ class ConfirmationMachine {
   std::string last_refusal_;                    // rate limit for refused events
   std::vector<int64_t> raised_patient_ok_;      // this frame's (raised_patient_ok_is_operator)
   std::optional<Timestamp> last_second_ok_;     // the last good frame with a second OK hand
+  std::vector<int64_t> weak_second_tracks_;     // this frame's weak second OK hands
+  std::vector<bool> weak_second_history_;       // the last weak_second_ok_frames good frames, oldest first
+  bool weak_second_ = false;                    // this frame: the weak second OK is sustained
 
   // The dwell (pending).
   int64_t dwell_track_ = 0;
   Timestamp dwell_since_;
-  FrameId last_ok_frame_ = 0;
+  FrameId last_ok_frame_ = 0;    // the dwell's last frame with a sample
+  FrameId last_seen_frame_ = 0;  // the dwell's last frame with the track's OK (a sample or not)
+  int64_t seen_frames_ = 0;      // the dwell's frames with the track's OK
   std::vector<Sample> samples_;
 
   // After confirmation.

@@ -283,29 +283,52 @@ TEST(ConfirmationTest, NonFiniteScoreOrPatientFlagEndsTheDwellAtOnce) {
   EXPECT_TRUE(dr.Frame({patient}).has_event("cancelled"));
 }
 
-TEST(ConfirmationTest, DepthDropoutsAndFlatReadingsOfTwoFramesContinueTheThirdCancels) {
+TEST(ConfirmationTest, DepthDropoutsAndFlatReadingsOfSixFramesContinueTheSeventhCancels) {
   Driver dr;
   for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
   HandCandidate no_target = Tech();
   no_target.target_scanner_mm.reset();
   HandCandidate holes = Tech();
   holes.depth_valid_fraction = 0.1;
-  EXPECT_TRUE(dr.Frame({no_target}).events.empty());
-  EXPECT_TRUE(dr.Frame({holes}).events.empty());
+  // max_depth_gap_frames (6) frames in a row without a sample while the OK is seen continue; the
+  // 7th cancels with its reason.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(dr.Frame({no_target}).events.empty());
+    EXPECT_TRUE(dr.Frame({holes}).events.empty());
+  }
   EXPECT_EQ(dr.m.state(), State::kPending);
-  dr.Frame({Tech()});
-  dr.Frame({holes});
-  dr.Frame({no_target});
-  Decision d = dr.Frame({holes});  // the third frame in a row without a sample
+  Decision d = dr.Frame({holes});
   ASSERT_TRUE(d.has_event("cancelled"));
   EXPECT_EQ(d.events[0].reason, "depth invalid");
+  // Within such a run the OK itself may be missing for max_gap_frames (2), not 3.
+  {
+    Driver g;
+    for (int k = 0; k < 30; ++k) g.Frame({Tech()});
+    EXPECT_TRUE(g.Frame({holes}).events.empty());
+    EXPECT_TRUE(g.Frame({}).events.empty());
+    EXPECT_TRUE(g.Frame({}).events.empty());
+    EXPECT_TRUE(g.Frame({holes}).events.empty());  // 4 frames without a sample, the OK seen again
+    EXPECT_TRUE(g.Frame({}).events.empty());
+    EXPECT_TRUE(g.Frame({}).events.empty());
+    EXPECT_EQ(g.m.state(), State::kPending);
+    Driver g2;
+    for (int k = 0; k < 30; ++k) g2.Frame({Tech()});
+    EXPECT_TRUE(g2.Frame({holes}).events.empty());
+    EXPECT_TRUE(g2.Frame({}).events.empty());
+    EXPECT_TRUE(g2.Frame({}).events.empty());
+    d = g2.Frame({});  // the OK missing 3 frames in a row (4 without a sample)
+    ASSERT_TRUE(d.has_event("cancelled"));
+    EXPECT_EQ(d.events[0].reason, "withdrawn");
+  }
   // A flat reading inside a dwell (the ring's depth on a finger) is a frame without a sample too;
-  // three in a row cancel "flat hand".
+  // the 7th in a row cancels "flat hand".
   for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
   HandCandidate flat = Tech();
   flat.hand_height_mm = 3.0;
-  EXPECT_TRUE(dr.Frame({flat}).events.empty());
-  EXPECT_TRUE(dr.Frame({holes}).events.empty());
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(dr.Frame({flat}).events.empty());
+    EXPECT_TRUE(dr.Frame({holes}).events.empty());
+  }
   d = dr.Frame({flat});
   ASSERT_TRUE(d.has_event("cancelled"));
   EXPECT_EQ(d.events[0].reason, "flat hand");
@@ -374,13 +397,32 @@ TEST(ConfirmationTest, TooFewOkFramesInTheDwellDoNotConfirm) {
       }
   }
   EXPECT_TRUE(cancelled);
-  // The same pattern with min_ok_fraction 0.5 confirms.
+  // The same pattern with min_ok_fraction and min_sample_fraction 0.5 confirms.
   ConfirmationOptions o;
   o.min_ok_fraction = 0.5;
+  o.min_sample_fraction = 0.5;
   Driver lax(o);
   bool confirmed = false;
   for (int k = 0; k < 95 && !confirmed; ++k) confirmed = lax.Frame({(k % 5 == 1 || k % 5 == 2) ? low : Tech()}).has_event("confirmed");
   EXPECT_TRUE(confirmed);
+  // Depth holes in three frames of five: the OK in all of them, but 40 % samples <
+  // min_sample_fraction 0.6.
+  HandCandidate holes = Tech();
+  holes.depth_valid_fraction = 0.1;
+  Driver dh;
+  bool sample_cancel = false;
+  for (int k = 0; k < 95; ++k) {
+    Decision d = dh.Frame({(k % 5 >= 2) ? holes : Tech()});
+    EXPECT_FALSE(d.has_event("confirmed")) << k;
+    for (const WorkflowEvent& e : d.events)
+      if (e.kind == "cancelled") {
+        sample_cancel = true;
+        EXPECT_EQ(e.evidence["cause"], "ok fraction");
+        EXPECT_EQ(e.evidence["ok_frames"], e.evidence["dwell_frames"]);
+        EXPECT_LT(e.evidence["sample_frames"].get<double>() / e.evidence["dwell_frames"].get<double>(), 0.6);
+      }
+  }
+  EXPECT_TRUE(sample_cancel);
 }
 
 // ---- spread ------------------------------------------------------------------------------------
@@ -562,6 +604,81 @@ TEST(ConfirmationTest, PatientHandOkNeverPends) {
 // Rule 7 against a wrong patient rule: a second technician's hand held over the patient is marked
 // the patient's by the association (the twin's two_ok); raised and showing the OK, it is a second
 // operator, before the dwell and during it, and it never confirms on its own.
+// A second hand whose OK the model scores low but steadily (two_ok 100277: 0.15-0.50 in 75 % of
+// the frames): sustained over weak_second_ok_fraction (0.6) of the last 15 frames it is a second
+// operator; isolated frames, a lying patient hand and the option off are not.
+TEST(ConfirmationTest, SustainedWeakSecondOkIsASecondOperator) {
+  HandCandidate weak = Tech(3, Vec3d(200, 50, -100));
+  weak.technician = false;  // marked the patient's, raised 60 mm
+  weak.ok = false;
+  weak.ok_score = 0.3;
+  {
+    // From the first frame: it counts once the history is full (15 frames), and the dwell that
+    // started on the first frame is cancelled on the 15th.
+    Driver dr;
+    Decision first = dr.Frame({Tech(1), weak});
+    EXPECT_EQ(Kinds(first), (std::vector<std::string>{"pending"}));
+    int cancelled_at = -1;
+    Decision c;
+    for (int k = 2; k <= 20 && cancelled_at < 0; ++k) {
+      c = dr.Frame({Tech(1), weak});
+      if (c.has_event("cancelled")) cancelled_at = k;
+    }
+    EXPECT_EQ(cancelled_at, 15);
+    ASSERT_TRUE(c.has_event("cancelled"));
+    EXPECT_EQ(c.events[0].reason, "one operator only");
+    EXPECT_EQ(c.events[0].evidence["weak_second"]["tracks"], Json::array({3}));
+    EXPECT_EQ(c.events[0].evidence["weak_second"]["frames"], 15);
+    for (int k = 0; k < 200; ++k) EXPECT_FALSE(dr.Frame({Tech(1), weak}).has_event("pending"));
+  }
+  {
+    // A technician's second hand counts at any height; 9 frames of 15 are enough.
+    HandCandidate tech_weak = weak;
+    tech_weak.technician = true;
+    tech_weak.hand_height_mm.reset();
+    Driver dr;
+    bool refused = false;
+    for (int k = 0; k < 300; ++k) {
+      const bool with = k % 5 < 3;  // 3 frames of 5: 9 of 15
+      Decision d = with ? dr.Frame({Tech(1), tech_weak}) : dr.Frame({Tech(1)});
+      refused = refused || d.has_event("cancelled") || d.has_event("refused");
+      EXPECT_FALSE(d.has_event("confirmed")) << "frame " << k;
+    }
+    EXPECT_TRUE(refused);
+  }
+  {
+    // Isolated frames (2 of 5: 6 of 15), a patient hand lying on the body (10 mm) or over the
+    // floor (900 mm) every frame, and a weak score under the threshold (0.14): confirmed.
+    HandCandidate lying = weak;
+    lying.hand_height_mm = 10.0;
+    HandCandidate floor = weak;
+    floor.hand_height_mm = 900.0;
+    HandCandidate faint = weak;
+    faint.ok_score = 0.14;
+    for (int variant = 0; variant < 4; ++variant) {
+      Driver dr;
+      bool confirmed = false;
+      for (int k = 0; k < 200 && !confirmed; ++k) {
+        std::vector<HandCandidate> hands{Tech(1)};
+        if (variant == 0 && k % 5 < 2) hands.push_back(weak);
+        if (variant == 1) hands.push_back(lying);
+        if (variant == 2) hands.push_back(floor);
+        if (variant == 3) hands.push_back(faint);
+        confirmed = dr.Frame(hands).has_event("confirmed");
+      }
+      EXPECT_TRUE(confirmed) << "variant " << variant;
+    }
+  }
+  {
+    // Switched off (threshold 0): the sustained weak hand is ignored.
+    ConfirmationOptions o;
+    o.weak_second_ok_threshold = 0;
+    Driver dr(o);
+    dr.Frame({Tech(1), weak});
+    EXPECT_TRUE(dr.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+  }
+}
+
 TEST(ConfirmationTest, RaisedPatientMarkedOkHandIsASecondOperator) {
   HandCandidate raised = Tech(3, Vec3d(200, 50, -100));
   raised.technician = false;  // hand_height_mm 60: off the body
@@ -1014,6 +1131,13 @@ TEST(ConfirmationTest, OptionsAreValidated) {
   bad([](ConfirmationOptions& o) { o.hold_s = std::nan(""); }, "hold_s");
   bad([](ConfirmationOptions& o) { o.max_gap_frames = -1; }, "max_gap_frames");
   bad([](ConfirmationOptions& o) { o.max_spread_mm = 0; }, "max_spread_mm");
+  bad([](ConfirmationOptions& o) { o.min_sample_fraction = 1.1; }, "min_sample_fraction");
+  bad([](ConfirmationOptions& o) { o.max_depth_gap_frames = 1; }, "max_depth_gap_frames");
+  bad([](ConfirmationOptions& o) { o.max_depth_gap_frames = 31; }, "max_depth_gap_frames");
+  bad([](ConfirmationOptions& o) { o.weak_second_ok_threshold = -0.1; }, "weak_second_ok_threshold");
+  bad([](ConfirmationOptions& o) { o.weak_second_ok_threshold = 0.5; }, "weak_second_ok_threshold");
+  bad([](ConfirmationOptions& o) { o.weak_second_ok_frames = 0; }, "weak_second_ok_frames");
+  bad([](ConfirmationOptions& o) { o.weak_second_ok_fraction = 0; }, "weak_second_ok_fraction");
   bad([](ConfirmationOptions& o) { o.spread_quantile = 0; }, "spread_quantile");
   bad([](ConfirmationOptions& o) { o.spread_quantile = 1.01; }, "spread_quantile");
   bad([](ConfirmationOptions& o) { o.spread_quantile = NAN; }, "spread_quantile");
@@ -1277,7 +1401,8 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
   }
   // The dwell: every entry from i_s to i_c.
   std::vector<Vec3d> targets;
-  FrameId last_ok = -1;
+  FrameId last_ok = -1, last_seen = -1;  // the last frame with a sample / with the track's OK
+  int64_t seen = 0;                      // frames with the track's OK
   for (int64_t i = i_s; i <= i_c; ++i) {
     const LogEntry& e = log[i];
     if (e.type == LogEntry::kTick) {
@@ -1317,20 +1442,31 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     auto flat_gap = [&](const HandCandidate& h) {
       return o.flat_frames_are_gaps && !dropout(h) && h.target_from_depth && h.target_scanner_mm->allFinite();
     };
-    if (dip || (mine && mine->technician && is_ok(*mine) && !eligible(*mine) &&
-                ((o.depth_dropouts_are_gaps && dropout(*mine)) || flat_gap(*mine))))
-      mine = nullptr;
+    // The OK seen but no sample (max_depth_gap_frames in a row at most): a depth gap.
+    const bool depth_gap = !dip && mine && mine->technician && is_ok(*mine) && !eligible(*mine) &&
+                           ((o.depth_dropouts_are_gaps && dropout(*mine)) || flat_gap(*mine));
+    if (depth_gap) {
+      if (last_seen >= 0 && e.obs.frame - last_seen - 1 > o.max_gap_frames) return "gap in the dwell";
+      if (last_ok >= 0 && e.obs.frame - last_ok > o.max_depth_gap_frames) return "depth gap in the dwell";
+      last_seen = e.obs.frame;
+      ++seen;
+    }
+    if (dip || depth_gap) mine = nullptr;
     if (mine && !eligible(*mine)) return "the track not eligible during the dwell";
     if (mine) {
-      if (last_ok >= 0 && e.obs.frame - last_ok - 1 > o.max_gap_frames) return "gap in the dwell";
-      last_ok = e.obs.frame;
+      if (last_seen >= 0 && e.obs.frame - last_seen - 1 > o.max_gap_frames) return "gap in the dwell";
+      if (last_ok >= 0 && e.obs.frame - last_ok - 1 > o.max_depth_gap_frames) return "depth gap in the dwell";
+      last_ok = last_seen = e.obs.frame;
+      ++seen;
       targets.push_back(*mine->target_scanner_mm);
       // MeasureDwell's own values are pinned by the MeasureDwell tests above.
       const DwellSpread m = MeasureDwell(targets, o.spread_quantile, o.drift_recent_samples);
       if (m.spread_mm > o.max_spread_mm) return "spread over the limit during the dwell";
       if (m.drift_mm > o.max_drift_mm) return "drift over the limit during the dwell";
-    } else if (last_ok >= 0 && e.obs.frame - last_ok > o.max_gap_frames) {
+    } else if (!depth_gap && last_seen >= 0 && e.obs.frame - last_seen > o.max_gap_frames) {
       return "gap in the dwell";
+    } else if (last_ok >= 0 && e.obs.frame - last_ok > o.max_depth_gap_frames) {
+      return "depth gap in the dwell";
     }
     if ((i == i_s || i == i_c) && !mine) return "the dwell does not start and end on the OK";
   }
@@ -1341,8 +1477,10 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
         if (first < 0) first = log[i].obs.frame;
         last = log[i].obs.frame;
       }
-    if (static_cast<double>(targets.size()) < o.min_ok_fraction * static_cast<double>(last - first + 1))
+    if (static_cast<double>(seen) < o.min_ok_fraction * static_cast<double>(last - first + 1))
       return "too few OK frames in the dwell";
+    if (static_cast<double>(targets.size()) < o.min_sample_fraction * static_cast<double>(last - first + 1))
+      return "too few samples in the dwell";
   }
   const Vec3d centre = MeasureDwell(targets, o.spread_quantile, o.drift_recent_samples).centre;
   if ((centre - r.target_scanner_mm).norm() > 1e-9) return "request target is not the dwell median";
@@ -1416,6 +1554,9 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     o.score_dips_are_gaps = rng() % 4 != 0;
     o.depth_dropouts_are_gaps = rng() % 4 != 0;
     o.flat_frames_are_gaps = rng() % 4 != 0;
+    o.max_depth_gap_frames = o.max_gap_frames + static_cast<int>(rng() % 6);
+    const double sample_fractions[] = {0.0, 0.6, 0.8};
+    o.min_sample_fraction = sample_fractions[rng() % 3];
     const double fractions[] = {0.0, 0.8, 0.95};
     o.min_ok_fraction = fractions[rng() % 3];
     o.raised_patient_ok_is_operator = episode % 7 != 3;
