@@ -1578,7 +1578,7 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     bool up = false;
     Vec3d base(u(rng) * 200, 50, -400 + u(rng) * 400);
     double drift = 0;
-    int drift_frames = 0, miss_frames = 0;
+    int drift_frames = 0, miss_frames = 0, hole_frames = 0;
     for (int k = 0; k < 900; ++k) {
       // Frame id and time, with drops and rare non-monotonic glitches.
       frame += (u(rng) < 0.03) ? 2 + static_cast<int>(rng() % 3) : 1;
@@ -1603,6 +1603,12 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
       } else if (u(rng) < 0.01) {
         miss_frames = 1 + static_cast<int>(rng() % 4);
       }
+      // Depth holes at the ring come in bursts of 1-9 frames (max_depth_gap_frames is 2-8 here).
+      if (hole_frames > 0) {
+        --hole_frames;
+      } else if (u(rng) < 0.03 * q) {
+        hole_frames = 1 + static_cast<int>(rng() % 9);
+      }
       if (up && !patient_only && miss_frames == 0) {
         HandCandidate h = Tech(track, base + Vec3d(noise(rng), noise(rng), noise(rng)));
         h.ok = u(rng) > 0.02 * q;
@@ -1611,6 +1617,10 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
         h.depth_valid_fraction = u(rng) > 0.01 * q ? 0.9 : 0.1;
         if (u(rng) < 0.01 * q) h.hand_height_mm = 3.0;
         if (u(rng) < 0.003 * q) h.hand_height_mm.reset();
+        if (hole_frames > 0) {
+          if (rng() % 2) h.target_scanner_mm.reset();
+          else h.depth_valid_fraction = 0.1;
+        }
         if (u(rng) < 0.002) h.target_scanner_mm = Vec3d(std::nan(""), 0, 0);
         if (u(rng) < 0.002) h.technician = false;  // association flips to the patient
         obs.hands.push_back(h);
