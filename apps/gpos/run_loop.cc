@@ -150,6 +150,7 @@ double HoldForMotion(const sim::ScenarioPlayer& p, const control::TableModelOpti
 
 
 StatusOr<Json> RunPipelineOnSource(const RunArgs& a) {
+  GPOS_RETURN_IF_ERROR(a.confirmation.Validate());  // bad workflow options fail before any work
   if (!a.table.empty()) {  // a bad --table fails before anything slow starts
     MotionLinkOptions check;
     check.table = a.table;

@@ -124,6 +124,13 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   r = Gpos("run --source sim:ok_hold --patient-hands -1 --limit 1 --quiet");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("max patient hands"));
+  // Rule 6's options (confirmation.h) name the field and the value.
+  r = Gpos("run --source sim:ok_hold --spread-quantile 0 --limit 1 --quiet");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("spread_quantile must be in (0, 1], got 0"));
+  r = Gpos("run --source sim:ok_hold --max-drift-mm -1 --limit 1 --quiet");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("max_drift_mm must be finite and > 0, got -1"));
   // --scenarios: an unknown name is named with the valid ones; a mix without the kind asked for.
   r = bad_bench("--positive 0 --negative 1 --scenarios patient_ok,no_such");
   EXPECT_EQ(r.code, 2) << r.out;
@@ -136,6 +143,8 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   CliRun h = Gpos("run --help");
   EXPECT_THAT(h.out, HasSubstr("from its last keypoints (pipeline.h) [default: on]"));
   EXPECT_THAT(h.out, HasSubstr("--patient-hands INT=4"));
+  EXPECT_THAT(h.out, HasSubstr("--spread-quantile FLOAT=0.8"));
+  EXPECT_THAT(h.out, HasSubstr("--max-drift-mm FLOAT=10"));
 }
 
 TEST(CliTest, Version) {
