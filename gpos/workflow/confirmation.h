@@ -176,7 +176,7 @@ struct ConfirmationOptions {
   int max_depth_gap_frames = 6;
   double max_spread_mm = 10.0;            // target spread during the dwell (rule 6); > 0
   // Rule 6's spread: this quantile of the samples' distances from their median; (0, 1]. 1: the
-  // largest (one outlier counts in full; v4 and before measured it from the mean).
+  // largest (one outlier counts in full; until session 16 it was measured from the mean).
   double spread_quantile = 0.8;
   double max_drift_mm = 10.0;             // thirds' and latest samples' medians from the median; > 0
   int drift_recent_samples = 5;           // the latest samples whose median is checked; [1, 30]
