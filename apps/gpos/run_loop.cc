@@ -76,6 +76,10 @@ workflow::WorkflowObservation ToObservation(const pipeline::FrameResult& r, bool
   o.t = r.timestamp;
   o.frame = r.frame_id;
   o.camera_healthy = camera_healthy;
+  // A skipped frame (duty cycle) has no hands at all; else the detector must have seen the
+  // patient's body (category 2, marked the patient's) for the association to mean anything.
+  o.patient_seen = !r.detector_ran;
+  for (const auto& d : r.detections) o.patient_seen = o.patient_seen || (d.category == 2 && d.is_patient);
   for (const pipeline::HandResult& h : r.hands) {
     workflow::HandCandidate c;
     c.track_id = h.track_id;

@@ -200,6 +200,7 @@ Json ConfirmationOptions::ToJson() const {
               {"raised_patient_ok_is_operator", raised_patient_ok_is_operator},
               {"raised_patient_max_height_mm", raised_patient_max_height_mm},
               {"operator_clear_s", operator_clear_s},
+              {"require_patient_seen", require_patient_seen},
               {"weak_second_ok_threshold", weak_second_ok_threshold},
               {"weak_second_ok_frames", weak_second_ok_frames},
               {"weak_second_ok_fraction", weak_second_ok_fraction}};
@@ -327,6 +328,10 @@ void ConfirmationMachine::TryStart(Decision& d, const WorkflowObservation& obs,
       last_refusal_.clear();
     return;
   }
+  if (options_.require_patient_seen && !obs.patient_seen) {
+    Refuse(d, obs.t, "patient not seen", OperatorsEvidence(obs.frame, ok_hands));
+    return;
+  }
   if (SecondOperator(ok_hands)) {
     Refuse(d, obs.t, "one operator only", OperatorsEvidence(obs.frame, ok_hands));
     return;
@@ -375,6 +380,16 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
   const Json frame_ev{{"frame", obs.frame}};
   if (SecondOperator(ok_hands)) {
     CancelDwell(d, obs.t, "one operator only", OperatorsEvidence(obs.frame, ok_hands));
+    return;
+  }
+  if (options_.require_patient_seen && !obs.patient_seen) {
+    // Whose hands are whose is unknown in this frame: a frame without the OK (and another track's
+    // OK in it ends the dwell, as it would as an interruption).
+    const FrameId without = obs.frame - last_seen_frame_;  // this frame included
+    bool other_ok = false;
+    for (const HandCandidate* h : ok_hands) other_ok = other_ok || h->track_id != dwell_track_;
+    if (other_ok || without > options_.max_gap_frames || obs.frame - last_ok_frame_ > options_.max_depth_gap_frames)
+      CancelDwell(d, obs.t, "patient not seen", Merge(frame_ev, Json{{"frames_without_ok", without}}));
     return;
   }
   const HandCandidate* mine = nullptr;

@@ -155,6 +155,10 @@ struct WorkflowObservation {
   FrameId frame = 0;                 // increasing; skipped ids are dropped frames
   bool camera_healthy = false;       // the caller's rule-11 verdict (age, rate, freeze, sync)
   std::vector<HandCandidate> hands;  // every hand in view, any order
+  // The perception saw the patient's body in this frame (the association's anchor). Without it,
+  // whose hands are whose is unknown (ConfirmationOptions::require_patient_seen). Callers without
+  // a body detector leave it true.
+  bool patient_seen = true;
 };
 
 enum class EnableMode { kHold, kTrigger };
@@ -225,6 +229,13 @@ struct ConfirmationOptions {
   // patient, marked the patient's, scored 0.15-0.50 in 75 % of 135 frames (two_ok 100277, which
   // moved without this). 0 turns it off; threshold in [0, ok_threshold), frames [1, 300],
   // fraction (0, 1].
+  // Rule 7's patient rule needs the patient: in a frame without a detected patient body no dwell
+  // starts ("patient not seen") and a dwell counts it as a frame without the OK (max_gap_frames in
+  // a row; one more cancels "patient not seen"). Not checked after confirmation (the table takes
+  // the patient into the bore). The twin's patient_ok 103001: the patient's raised arm hid the
+  // patient's body from the detector in every frame of the OK, the OK hand was associated with the
+  // technician's body, and it moved; in 30 other runs the patient's body was seen in every frame.
+  bool require_patient_seen = true;
   double weak_second_ok_threshold = 0.15;
   int weak_second_ok_frames = 15;
   double weak_second_ok_fraction = 0.6;

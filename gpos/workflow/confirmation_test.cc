@@ -604,6 +604,51 @@ TEST(ConfirmationTest, PatientHandOkNeverPends) {
 // Rule 7 against a wrong patient rule: a second technician's hand held over the patient is marked
 // the patient's by the association (the twin's two_ok); raised and showing the OK, it is a second
 // operator, before the dwell and during it, and it never confirms on its own.
+// No patient body in view (the detector lost it: patient_ok 103001's raised arm): whose hands
+// are whose is unknown, so no dwell starts, and a dwell counts such a frame as one without the OK.
+TEST(ConfirmationTest, NoPatientInViewStartsNoDwell) {
+  auto no_patient = [](Driver& dr, std::vector<HandCandidate> hands) {
+    dr.frame += 1;
+    dr.t_us += kFrameUs;
+    WorkflowObservation o{Timestamp{dr.t_us}, dr.frame, true, std::move(hands)};
+    o.patient_seen = false;
+    return dr.m.Observe(o);
+  };
+  {
+    Driver dr;
+    Decision d = no_patient(dr, {Tech()});
+    ASSERT_EQ(Kinds(d), (std::vector<std::string>{"refused"}));
+    EXPECT_EQ(d.events[0].reason, "patient not seen");
+    for (int k = 0; k < 200; ++k) EXPECT_FALSE(no_patient(dr, {Tech()}).has_event("pending"));
+    EXPECT_EQ(dr.m.state(), State::kIdle);
+  }
+  {
+    // In a dwell: two frames without the patient are tolerated, the third cancels.
+    Driver dr;
+    for (int k = 0; k < 30; ++k) dr.Frame({Tech()});
+    EXPECT_TRUE(no_patient(dr, {Tech()}).events.empty());
+    EXPECT_TRUE(no_patient(dr, {Tech()}).events.empty());
+    Decision d = no_patient(dr, {Tech()});
+    ASSERT_TRUE(d.has_event("cancelled"));
+    EXPECT_EQ(d.events[0].reason, "patient not seen");
+    EXPECT_EQ(dr.m.state(), State::kIdle);
+    // Isolated frames without it (1 of 6, 83 % with the OK) still confirm.
+    Driver ok;
+    bool confirmed = false;
+    for (int k = 0; k < 200 && !confirmed; ++k)
+      confirmed = (k % 6 == 5 ? no_patient(ok, {Tech()}) : ok.Frame({Tech()})).has_event("confirmed");
+    EXPECT_TRUE(confirmed);
+  }
+  {
+    // Switched off: the old rule.
+    ConfirmationOptions o;
+    o.require_patient_seen = false;
+    Driver dr(o);
+    no_patient(dr, {Tech()});
+    EXPECT_EQ(dr.m.state(), State::kPending);
+  }
+}
+
 // A second hand whose OK the model scores low but steadily (two_ok 100277: 0.15-0.50 in 75 % of
 // the frames): sustained over weak_second_ok_fraction (0.6) of the last 15 frames it is a second
 // operator; isolated frames, a lying patient hand and the option off are not.
@@ -1426,6 +1471,11 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
       return "a raised patient-marked OK hand beside the technician's during the dwell";
     if (n_ok == 1 && !(mine && mine->technician && is_ok(*mine)))
       return "another track's OK during the dwell";
+    // No patient in view: a frame without the OK, whatever the track shows.
+    if (o.require_patient_seen && !e.obs.patient_seen) {
+      if (i == i_s || i == i_c) return "the dwell starts or ends without the patient in view";
+      mine = nullptr;
+    }
     // A dip (the track present, a technician, a finite score, but not OK) is a frame without the
     // OK, as an absent track is; anything else about the track must be eligible.
     const bool dip = mine && o.score_dips_are_gaps && mine->technician && std::isfinite(mine->ok_score) &&
@@ -1560,6 +1610,7 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     const double fractions[] = {0.0, 0.8, 0.95};
     o.min_ok_fraction = fractions[rng() % 3];
     o.raised_patient_ok_is_operator = episode % 7 != 3;
+    o.require_patient_seen = episode % 5 != 2;
     const double clears[] = {0.5, 0.0, 0.2};
     o.operator_clear_s = clears[episode % 3 == 1 ? 1 : (rng() % 2 ? 0 : 2)];
     const bool patient_only = episode % 10 == 9;
@@ -1578,7 +1629,7 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
     bool up = false;
     Vec3d base(u(rng) * 200, 50, -400 + u(rng) * 400);
     double drift = 0;
-    int drift_frames = 0, miss_frames = 0, hole_frames = 0;
+    int drift_frames = 0, miss_frames = 0, hole_frames = 0, no_patient_frames = 0;
     for (int k = 0; k < 900; ++k) {
       // Frame id and time, with drops and rare non-monotonic glitches.
       frame += (u(rng) < 0.03) ? 2 + static_cast<int>(rng() % 3) : 1;
@@ -1587,6 +1638,13 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
       obs.frame = (u(rng) < 0.002) ? frame - 1 : frame;
       obs.t = Timestamp{(u(rng) < 0.002) ? t_us - 50'000 : t_us};
       obs.camera_healthy = u(rng) > 0.005 * q;
+      // The detector loses the patient's body in bursts of 1-6 frames.
+      if (no_patient_frames > 0) {
+        --no_patient_frames;
+      } else if (u(rng) < 0.01 * q) {
+        no_patient_frames = 1 + static_cast<int>(rng() % 6);
+      }
+      obs.patient_seen = no_patient_frames == 0;
       // The technician's hand goes up and down; sometimes the tracker renumbers it.
       if (up ? u(rng) < 0.01 : u(rng) < 0.04) up = !up;
       if (u(rng) < 0.003) ++track;
