@@ -30,7 +30,8 @@
 // marked the patient's (raised_patient_ok_is_operator); so does a technician OK hand beside a
 // second hand (a technician's, or a raised patient-marked one) whose OK score stays at or above
 // weak_second_ok_threshold in most recent frames (below); and no dwell starts until such a frame
-// is operator_clear_s old. Refusals are rate-limited: a refused event is emitted
+// is operator_clear_s old. No dwell starts, either, in a frame without the patient's body in view
+// ("patient not seen", require_patient_seen: the association cannot tell whose hands are whose). Refusals are rate-limited: a refused event is emitted
 // when the reason changes, not on every frame.
 //
 // The dwell (rules 5, 6): pending starts on the first frame with exactly one eligible OK hand

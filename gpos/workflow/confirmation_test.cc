@@ -2,7 +2,8 @@
 // (2.999 s pending, 3.000 s confirmed); the frame-gap rule (2 missing frames continue, 3 reset);
 // change of track, score under threshold; depth glitches confirm at the median, a 9.9 mm move
 // confirms, 10.1 mm "hold still"; one
-// operator only; patient hands, plane-fallback targets and flat hands never pend; re-arm only
+// operator only (a sustained weak second OK too); no dwell without the patient in view; patient
+// hands, plane-fallback targets and flat hands never pend; re-arm only
 // after the hand has left; the warning's 1 s; fault and cancel latched until Reset, which never
 // leads to moving; operator stop; hold-mode enable lost after > max_gap_frames, trigger mode not;
 // camera unhealthy / stale; sinks see every event; options; and a seeded randomized property test:
