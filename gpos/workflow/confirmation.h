@@ -230,6 +230,9 @@ struct ConfirmationOptions {
   // patient, marked the patient's, scored 0.15-0.50 in 75 % of 135 frames (two_ok 100277, which
   // moved without this). 0 turns it off; threshold in [0, ok_threshold), frames [1, 300],
   // fraction (0, 1].
+  double weak_second_ok_threshold = 0.15;
+  int weak_second_ok_frames = 15;
+  double weak_second_ok_fraction = 0.6;
   // Rule 7's patient rule needs the patient: in a frame without a detected patient body no dwell
   // starts ("patient not seen") and a dwell counts it as a frame without the OK (max_gap_frames in
   // a row; one more cancels "patient not seen"). Not checked after confirmation (the table takes
@@ -237,9 +240,6 @@ struct ConfirmationOptions {
   // patient's body from the detector in every frame of the OK, the OK hand was associated with the
   // technician's body, and it moved; in 30 other runs the patient's body was seen in every frame.
   bool require_patient_seen = true;
-  double weak_second_ok_threshold = 0.15;
-  int weak_second_ok_frames = 15;
-  double weak_second_ok_fraction = 0.6;
   Status Validate() const;                // the message names the field and its value
   Json ToJson() const;                    // for the audit header
 };
