@@ -297,6 +297,16 @@ Json ConfirmationMachine::DwellEvidence(Timestamp t) const {
   return j;
 }
 
+bool ConfirmationMachine::RaisedPatientHand(const HandCandidate& h) const {
+  return options_.raised_patient_ok_is_operator && !h.technician && h.hand_height_mm &&
+         std::isfinite(*h.hand_height_mm) && *h.hand_height_mm >= options_.min_hand_height_mm &&
+         *h.hand_height_mm <= options_.raised_patient_max_height_mm;
+}
+
+bool ConfirmationMachine::GapTolerated(FrameId frame) const {
+  return frame - last_seen_frame_ <= options_.max_gap_frames && frame - last_ok_frame_ <= options_.max_depth_gap_frames;
+}
+
 bool ConfirmationMachine::SecondOperator(const std::vector<const HandCandidate*>& ok_hands) const {
   return !ok_hands.empty() && (ok_hands.size() + raised_patient_ok_.size() >= 2 || weak_second_);
 }
@@ -388,7 +398,7 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
     const FrameId without = obs.frame - last_seen_frame_;  // this frame included
     bool other_ok = false;
     for (const HandCandidate* h : ok_hands) other_ok = other_ok || h->track_id != dwell_track_;
-    if (other_ok || without > options_.max_gap_frames || obs.frame - last_ok_frame_ > options_.max_depth_gap_frames)
+    if (other_ok || !GapTolerated(obs.frame))
       CancelDwell(d, obs.t, "patient not seen", Merge(frame_ev, Json{{"frames_without_ok", without}}));
     return;
   }
@@ -402,8 +412,7 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
     // A frame without the OK from the dwell's track: tolerated like a missed frame when scores
     // may dip (finite, still a technician), else the dwell ends here.
     const FrameId without = obs.frame - last_seen_frame_;  // this frame included
-    if (options_.score_dips_are_gaps && mine->technician && std::isfinite(mine->ok_score) &&
-        without <= options_.max_gap_frames && obs.frame - last_ok_frame_ <= options_.max_depth_gap_frames) {
+    if (options_.score_dips_are_gaps && mine->technician && std::isfinite(mine->ok_score) && GapTolerated(obs.frame)) {
       if (ok_hands.empty()) return;  // tolerated
       // Another hand shows the OK while this one dips: a change of track, as when it is absent.
       CancelDwell(d, obs.t, "interrupted",
@@ -424,7 +433,7 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
       return;
     }
     const FrameId missed = obs.frame - last_seen_frame_;
-    if (missed > options_.max_gap_frames || obs.frame - last_ok_frame_ > options_.max_depth_gap_frames)
+    if (!GapTolerated(obs.frame))
       CancelDwell(d, obs.t, "withdrawn",
                   Merge(frame_ev, Json{{"cause", "gap"}, {"missed_frames", missed}}));
     return;  // else a tolerated gap
@@ -484,13 +493,12 @@ void ConfirmationMachine::ContinueDwell(Decision& d, const WorkflowObservation& 
       TryStart(d, obs, ok_hands, patient_ok);
       return;
     }
-    Confirm(d, obs);
+    Confirm(d, obs, m);
   }
 }
 
-void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs) {
+void ConfirmationMachine::Confirm(Decision& d, const WorkflowObservation& obs, const DwellSpread& m) {
   MotionRequest r;
-  const DwellSpread m = Measure();
   r.target_scanner_mm = m.centre;
   r.track_id = dwell_track_;
   r.dwell_s = SecondsBetween(dwell_since_, obs.t);
@@ -581,10 +589,7 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
       ok_hands.push_back(&h);
     } else {
       patient_ok = true;
-      if (options_.raised_patient_ok_is_operator && h.hand_height_mm &&
-          std::isfinite(*h.hand_height_mm) && *h.hand_height_mm >= options_.min_hand_height_mm &&
-          *h.hand_height_mm <= options_.raised_patient_max_height_mm)
-        raised_patient_ok_.push_back(h.track_id);
+      if (RaisedPatientHand(h)) raised_patient_ok_.push_back(h.track_id);
     }
   }
   // A weak second OK (weak_second_ok_threshold), and whether it is sustained.
@@ -593,10 +598,7 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
     for (const HandCandidate& h : obs.hands) {
       if (&h == ok_hands.front() || !std::isfinite(h.ok_score) || h.ok_score < options_.weak_second_ok_threshold)
         continue;
-      const bool raised = options_.raised_patient_ok_is_operator && h.hand_height_mm &&
-                          std::isfinite(*h.hand_height_mm) && *h.hand_height_mm >= options_.min_hand_height_mm &&
-                          *h.hand_height_mm <= options_.raised_patient_max_height_mm;
-      if (h.technician || raised) weak_second_tracks_.push_back(h.track_id);
+      if (h.technician || RaisedPatientHand(h)) weak_second_tracks_.push_back(h.track_id);
     }
   }
   weak_second_history_.push_back(!weak_second_tracks_.empty());

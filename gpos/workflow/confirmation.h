@@ -336,12 +336,17 @@ class ConfirmationMachine {
   void ContinueDwell(Decision& d, const WorkflowObservation& obs,
                      const std::vector<const HandCandidate*>& ok_hands, bool patient_ok);
   void CancelDwell(Decision& d, Timestamp t, const std::string& reason, const Json& evidence);
-  void Confirm(Decision& d, const WorkflowObservation& obs);
+  void Confirm(Decision& d, const WorkflowObservation& obs, const DwellSpread& m);  // m: Measure() now
   void StopRequest(Decision& d, Timestamp t, State to, const std::string& reason,
                    const Json& evidence = Json::object());
   void MaybeStartMotion(Decision& d, Timestamp t);
   DwellSpread Measure() const;  // MeasureDwell on samples_
   Json DwellEvidence(Timestamp t) const;
+  // Marked the patient's and raised off the body (raised_patient_ok_is_operator's heights).
+  bool RaisedPatientHand(const HandCandidate& h) const;
+  // A frame without the track's OK (or without a sample) keeps the dwell: the OK missing for at
+  // most max_gap_frames, a sample for at most max_depth_gap_frames, this frame included.
+  bool GapTolerated(FrameId frame) const;
   // A technician OK hand and another OK hand (technician, or raised and marked the patient's).
   bool SecondOperator(const std::vector<const HandCandidate*>& ok_hands) const;
   Json OperatorsEvidence(FrameId frame, const std::vector<const HandCandidate*>& ok_hands) const;

@@ -109,10 +109,14 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   r = Gpos("bench pipeline --hands 9");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("--hands"));
+  // gpos run options refused before any work: exit code 2 and the message.
+  const auto refused_run = [](const std::string& args, const std::string& message) {
+    CliRun run = Gpos("run --source sim:ok_hold " + args + " --limit 1 --quiet");
+    EXPECT_EQ(run.code, 2) << args << ": " << run.out;
+    EXPECT_THAT(run.out, HasSubstr(message)) << args;
+  };
   // The hand-path options (pipeline_flags.h) are checked where they are used, before any work.
-  r = Gpos("run --source sim:ok_hold --continue-threshold 0.5 --limit 1 --quiet");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("continue threshold"));
+  refused_run("--continue-threshold 0.5", "continue threshold");
   // bench scenarios with options that must be refused before any run.
   const auto bad_bench = [](const std::string& args) {
     return Gpos("bench scenarios --stop-probes 0 " + args + " --out " + ::testing::TempDir() + "/bench_bad");
@@ -121,16 +125,10 @@ TEST(CliTest, PipelineCommandsNameBadInput) {
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_THAT(r.out, HasSubstr("dedup min IoU"));
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("runs failed")));  // refused up front
-  r = Gpos("run --source sim:ok_hold --patient-hands -1 --limit 1 --quiet");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("max patient hands"));
+  refused_run("--patient-hands -1", "max patient hands");
   // Rule 6's options (confirmation.h) name the field and the value.
-  r = Gpos("run --source sim:ok_hold --spread-quantile 0 --limit 1 --quiet");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("spread_quantile must be in (0, 1], got 0"));
-  r = Gpos("run --source sim:ok_hold --max-drift-mm -1 --limit 1 --quiet");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("max_drift_mm must be finite and > 0, got -1"));
+  refused_run("--spread-quantile 0", "spread_quantile must be in (0, 1], got 0");
+  refused_run("--max-drift-mm -1", "max_drift_mm must be finite and > 0, got -1");
   // --scenarios: an unknown name is named with the valid ones; a mix without the kind asked for.
   r = bad_bench("--positive 0 --negative 1 --scenarios patient_ok,no_such");
   EXPECT_EQ(r.code, 2) << r.out;
