@@ -158,13 +158,18 @@ void AddSimulateCommand(CLI::App& app) {
                     "hands, benchmark: share of the OK-holding technicians shown with an almost-OK (ring open 8.5-24.5 mm) "
                     "held as the OK would be: the hardest negative (0 keeps earlier seeds' data unchanged)")
         ->capture_default_str();
+    cmd->add_option("--second-ok-fraction", o.second_ok_fraction,
+                    "hands: share of the OK-holding frames in which a second technician holds an OK too, "
+                    "beside the first (the two_ok scene; 0 keeps earlier seeds' data unchanged)")
+        ->capture_default_str();
     cmd->add_flag("--overwrite", o.overwrite, "replace an existing output folder");
     cmd->add_flag("--quiet", o.quiet, "no progress bar");
     AddDomainFlags(cmd, dom);
     cmd->footer("Examples:\n  gpos simulate dataset --task detect --count 2000 --seed 1 --out data/detect_train\n"
                 "  gpos simulate dataset --task hands --count 20000 --seed 2 --out data/hands_train\n"
                 "  gpos simulate dataset --task benchmark --count 4000 --seed 7 --lighting dark --out data/bench_dark\n"
-                "  gpos simulate dataset --task hands --count 8000 --seed 303 --held-almost-ok-fraction 0.7 --out data/hands_hard");
+                "  gpos simulate dataset --task hands --count 8000 --seed 303 --held-almost-ok-fraction 0.7 --out data/hands_hard\n"
+                "  gpos simulate dataset --task hands --count 6000 --seed 308 --second-ok-fraction 1 --ok-fraction 0.3 --out data/hands_second_ok");
     cmd->callback([] {
       auto t = sim::ParseDatasetTask(task);
       if (!t.ok()) return Fail(t.status());

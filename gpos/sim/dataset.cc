@@ -150,10 +150,15 @@ Status DatasetOptions::Validate() const {
     return InvalidArgumentError("--held-almost-ok-fraction must be in [0, 1], got " + std::to_string(held_almost_ok_fraction));
   if (held_almost_ok_fraction > 0 && task == DatasetTask::kDetect)
     return InvalidArgumentError("--held-almost-ok-fraction is for --task hands or benchmark, not detect");
+  if (!(second_ok_fraction >= 0 && second_ok_fraction <= 1))
+    return InvalidArgumentError("--second-ok-fraction must be in [0, 1], got " + std::to_string(second_ok_fraction));
+  if (second_ok_fraction > 0 && task != DatasetTask::kHands)
+    return InvalidArgumentError("--second-ok-fraction is for --task hands only, not " + std::string(DatasetTaskName(task)));
   return OkStatus();
 }
 
-SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction, double held_almost_ok_fraction) {
+SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction, double held_almost_ok_fraction,
+                          double second_ok_fraction) {
   SceneIntent in;
   switch (task) {
     case DatasetTask::kDetect:
@@ -176,6 +181,10 @@ SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fra
   }
   // Drawn only when asked for, so that the data of earlier seeds stay byte for byte the same.
   if (held_almost_ok_fraction > 0 && in.technician_ok) in.held_almost_ok = rng.Uniform() < held_almost_ok_fraction;
+  if (second_ok_fraction > 0 && in.technician_ok && rng.Uniform() < second_ok_fraction) {
+    in.second_ok = true;
+    if (in.technicians >= 0 && in.technicians < 2) in.technicians = 2;
+  }
   (void)index;
   return in;
 }
@@ -201,7 +210,7 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
     fixed_camera->distortion.k2 = 0.01;
   }
   auto make = [&](int i, Rng& rng) {
-    SceneIntent intent = DatasetIntent(o.task, i, rng, o.okay_fraction, o.held_almost_ok_fraction);
+    SceneIntent intent = DatasetIntent(o.task, i, rng, o.okay_fraction, o.held_almost_ok_fraction, o.second_ok_fraction);
     SceneSpec s = SampleScene(o.domain, intent, rng);
     if (fixed_camera) s.room.camera = *fixed_camera;
     return s;
@@ -367,6 +376,7 @@ StatusOr<DatasetStats> WriteDataset(const DatasetOptions& o) {
                {"crop_size_px", o.crop_size_px}, {"crop_scale", o.crop_scale}, {"ok_fraction", o.ok_fraction},
                {"okay_fraction", o.okay_fraction}, {"generator", "gpos simulate dataset"}};
   if (o.held_almost_ok_fraction > 0) meta["held_almost_ok_fraction"] = o.held_almost_ok_fraction;
+  if (o.second_ok_fraction > 0) meta["second_ok_fraction"] = o.second_ok_fraction;
   GPOS_RETURN_IF_ERROR(WriteJsonFile((dir / "dataset.json").string(), meta));
   GPOS_RETURN_IF_ERROR(Commit(o, dir));
   return stats;

@@ -38,6 +38,10 @@ struct DatasetOptions {
   // instead, held as the OK would be (SceneIntent::held_almost_ok). 0 keeps the data of earlier
   // seeds byte for byte.
   double held_almost_ok_fraction = 0.0;
+  // hands: share of the frames drawn with a technician OK in which a second technician
+  // holds an OK too, 20 cm beside the first (SceneIntent::second_ok; the two_ok scenario's scene).
+  // 0 keeps the data of earlier seeds byte for byte.
+  double second_ok_fraction = 0.0;
   bool quiet = false;         // no progress bar
   Status Validate() const;
 };
@@ -59,7 +63,7 @@ std::vector<int> DatasetPngParams(PngKind kind);
 
 // The frame index -> scene intent policy of each task (exposed for tests and benchmarks).
 SceneIntent DatasetIntent(DatasetTask task, int index, Rng& rng, double okay_fraction,
-                          double held_almost_ok_fraction = 0.0);
+                          double held_almost_ok_fraction = 0.0, double second_ok_fraction = 0.0);
 
 // Hand crops use AlignedCropAffine (gpos/core/frame.h), the same alignment as the runtime.
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <opencv2/core.hpp>
 
 #include "gpos/sim/dataset.h"
@@ -211,6 +212,54 @@ TEST(TwinTest, HeldAlmostOkFractionDrawsOnlyWhenAsked) {
   o.held_almost_ok_fraction = 0.3;
   o.task = DatasetTask::kDetect;
   EXPECT_THAT(o.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("not detect")));
+}
+
+// --second-ok-fraction: the two_ok scene in the hands data. Nothing extra is drawn at 0; at 1 every
+// OK-holding frame has a second technician whose hand is an OK too, labelled OK.
+TEST(TwinTest, SecondOkFractionAddsASecondTechniciansOk) {
+  Rng a(7), b(7);
+  for (int i = 0; i < 50; ++i) {
+    SceneIntent x = DatasetIntent(DatasetTask::kHands, i, a, 0.5, 0.0);
+    SceneIntent y = DatasetIntent(DatasetTask::kHands, i, b, 0.5, 0.0, 0.0);
+    EXPECT_EQ(x.technician_ok, y.technician_ok);
+    EXPECT_EQ(x.technicians, y.technicians);
+    EXPECT_FALSE(y.second_ok);
+  }
+  EXPECT_EQ(a.Uniform(), b.Uniform());
+  Rng c(8);
+  int ok = 0, second = 0;
+  for (int i = 0; i < 200; ++i) {
+    SceneIntent x = DatasetIntent(DatasetTask::kHands, i, c, 0.5, 0.0, 1.0);
+    ok += x.technician_ok;
+    second += x.second_ok;
+    EXPECT_EQ(x.second_ok, x.technician_ok);
+    if (x.second_ok) EXPECT_GE(x.technicians, 2);
+  }
+  EXPECT_GT(ok, 50);
+  EXPECT_EQ(second, ok);
+  int checked = 0;
+  for (int seed = 310; seed < 316; ++seed) {
+    SceneIntent in = SceneIntent::OkFrame();
+    in.second_ok = true;
+    SimFrame f = MakeFrame(seed, in);
+    std::set<int> ok_bodies;
+    for (const HandTruth& h : f.truth.hands)
+      if (h.is_ok) {
+        EXPECT_EQ(h.role, Role::kTechnician) << "seed " << seed;
+        ok_bodies.insert(h.body);
+      }
+    if (ok_bodies.size() == 2) ++checked;  // both rings in view in this room
+  }
+  EXPECT_GE(checked, 3);
+  DatasetOptions o;
+  o.out = "x";
+  o.task = DatasetTask::kHands;
+  o.second_ok_fraction = -0.1;
+  EXPECT_THAT(o.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--second-ok-fraction")));
+  o.second_ok_fraction = 0.5;
+  EXPECT_TRUE(o.Validate().ok());
+  o.task = DatasetTask::kBenchmark;
+  EXPECT_THAT(o.Validate(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("hands only")));
 }
 
 TEST(TwinTest, DomainValidationNamesTheOption) {
