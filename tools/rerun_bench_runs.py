@@ -14,6 +14,7 @@ summary.json are kept under --out/NAME (the annotated video is deleted: it is la
   tools/rerun_bench_runs.py --gpos build/bin/gpos --out runs/rerun_negE runs/s16/bs_neg*.json
   tools/rerun_bench_runs.py --gpos build/bin/gpos --scenarios patient_ok --out runs/rerun_pok \\
       runs/s16/bs_pok1000.json
+  tools/rerun_bench_runs.py --flag=--refine-crops --out runs/rerun_refine runs/s16/bs_neg*.json
 """
 import argparse, concurrent.futures, json, os, subprocess, sys, time
 
@@ -25,6 +26,8 @@ ap.add_argument("--scenarios", default="two_ok,almost_ok,coil_adjust",
                 help="comma list of scenario names to rerun (default two_ok,almost_ok,coil_adjust)")
 ap.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2: this machine's cores)")
 ap.add_argument("--models", default="models", help="models folder (default models)")
+ap.add_argument("--flag", action="append", default=[], metavar="FLAG",
+                help="one more gpos run option for every run, repeatable (e.g. --flag=--refine-crops)")
 a = ap.parse_args()
 
 
@@ -61,7 +64,7 @@ def run(job):
     name = src.split(":", 1)[1].replace("?seed=", "_").replace("&", "_").replace("=", "")
     out = os.path.join(a.out, name)
     p = subprocess.run([a.gpos, "run", "--source", src, "--table", "sim", "--threads", "1", "--quiet",
-                        "--models", a.models, "--out", out], capture_output=True, text=True)
+                        "--models", a.models, "--out", out] + a.flag, capture_output=True, text=True)
     try:
         now = int(json.load(open(os.path.join(out, "summary.json")))["motions"])
     except (OSError, ValueError, KeyError):
