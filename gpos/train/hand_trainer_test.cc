@@ -22,6 +22,13 @@
 
 namespace gpos::train {
 namespace {
+
+hands::HandModelsOptions ModelPaths(const std::string& landmarks, const std::string& pose) {
+  hands::HandModelsOptions o;
+  o.landmarks_path = landmarks;
+  o.pose_path = pose;
+  return o;
+}
 namespace fs = std::filesystem;
 using ::gpos::testing::StatusIs;
 using ::testing::HasSubstr;
@@ -197,15 +204,15 @@ TEST(HandTrainerTest, ExportedModelsRunThroughTheRuntimeStageAndEvalGivesEveryMe
   EXPECT_LE(j["pa_mpjpe_mm"].get<double>(), j["mpjpe_mm"].get<double>());
   EXPECT_FALSE(cv::imread(e.draw).empty());
   // The runtime stage refuses a crop of the wrong size, naming it.
-  GPOS_ASSERT_OK_AND_ASSIGN(auto m, hands::HandModels::Create({dir + "/landmarks.onnx", dir + "/pose.onnx"}));
+  GPOS_ASSERT_OK_AND_ASSIGN(auto m, hands::HandModels::Create(ModelPaths(dir + "/landmarks.onnx", dir + "/pose.onnx")));
   EXPECT_EQ(m->input_size(), 64);
   hands::HandCropInput bad{cv::Mat(32, 32, CV_8UC3, cv::Scalar(0)), cv::Matx23d(1, 0, 0, 0, 1, 0)};
   EXPECT_THAT(m->Run({bad}).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("crop 0 is 32x32")));
   // Swapped models: the landmark file is not a pose model.
-  EXPECT_THAT(hands::HandModels::Create({dir + "/landmarks.onnx", dir + "/landmarks.onnx"}).status(),
+  EXPECT_THAT(hands::HandModels::Create(ModelPaths(dir + "/landmarks.onnx", dir + "/landmarks.onnx")).status(),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("landmarks.onnx")));
   // A wrong checksum is refused before anything runs.
-  hands::HandModelsOptions o{dir + "/landmarks.onnx", dir + "/pose.onnx"};
+  hands::HandModelsOptions o = ModelPaths(dir + "/landmarks.onnx", dir + "/pose.onnx");
   o.pose_sha256 = std::string(64, '0');
   EXPECT_THAT(hands::HandModels::Create(o).status(), StatusIs(StatusCode::kDataLoss, HasSubstr("sha256")));
 }
@@ -216,8 +223,8 @@ TEST(HandTrainerTest, TheLibTorchAndOpenCvBackendsGiveTheSameEstimates) {
   fs::create_directories(dir);
   GPOS_ASSERT_OK(nn::ExportModelFile(t.landmarks, dir + "/landmarks.onnx"));
   GPOS_ASSERT_OK(nn::ExportModelFile(t.gesture, dir + "/pose.onnx"));
-  GPOS_ASSERT_OK_AND_ASSIGN(auto cv_models, hands::HandModels::Create({dir + "/landmarks.onnx", dir + "/pose.onnx"}));
-  GPOS_ASSERT_OK_AND_ASSIGN(auto torch_models, hands::HandModels::Create({t.landmarks, t.gesture}));
+  GPOS_ASSERT_OK_AND_ASSIGN(auto cv_models, hands::HandModels::Create(ModelPaths(dir + "/landmarks.onnx", dir + "/pose.onnx")));
+  GPOS_ASSERT_OK_AND_ASSIGN(auto torch_models, hands::HandModels::Create(ModelPaths(t.landmarks, t.gesture)));
   EXPECT_EQ(cv_models->backend(), "opencv");
   EXPECT_EQ(torch_models->backend(), "torch");
   GPOS_ASSERT_OK_AND_ASSIGN(auto samples, LoadHandSamples(Root() + "/hands"));
