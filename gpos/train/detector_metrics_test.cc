@@ -7,16 +7,23 @@
 namespace gpos::train {
 namespace {
 
+data::DetObject Obj(int category, const Box2d& box) {
+  data::DetObject o;
+  o.category = category;
+  o.box = box;
+  return o;
+}
+
 // One image: a bed, a patient body on it, a technician body beside it, the technician's hand.
 data::DetectionSample Scene() {
   data::DetectionSample s;
   s.width = 640;
   s.height = 480;
-  data::DetObject bed{data::kBed, Box2d{100, 100, 500, 300}};
-  data::DetObject patient{data::kBody, Box2d{150, 120, 450, 280}};
+  data::DetObject bed = Obj(data::kBed, Box2d{100, 100, 500, 300});
+  data::DetObject patient = Obj(data::kBody, Box2d{150, 120, 450, 280});
   patient.is_patient = true;
-  data::DetObject tech{data::kBody, Box2d{200, 320, 400, 470}};
-  data::DetObject hand{data::kHand, Box2d{280, 260, 320, 300}};
+  data::DetObject tech = Obj(data::kBody, Box2d{200, 320, 400, 470});
+  data::DetObject hand = Obj(data::kHand, Box2d{280, 260, 320, 300});
   hand.angle_deg = 10;
   hand.body_index = 2;
   hand.assoc_px = tech.box.center() - hand.box.center();
@@ -78,7 +85,7 @@ TEST(DetectorMetricsTest, EachErrorMovesItsOwnMetric) {
 TEST(DetectorMetricsTest, HiddenHandsAreIgnoreRegions) {
   auto s = Scene();
   auto d = Perfect(s);
-  data::DetObject hidden{data::kHand, Box2d{160, 150, 200, 190}};
+  data::DetObject hidden = Obj(data::kHand, Box2d{160, 150, 200, 190});
   hidden.visible_fraction = 0.1;
   s.objects.push_back(hidden);
   auto m = EvaluateDetector({s}, {d});  // the hidden hand is not found: no penalty
