@@ -96,7 +96,7 @@ TEST(RoomPose, RecoversAKnownMotion) {
     for (const Vec3d& p : TablePoints()) want = std::max(want, (ref_from_now * p - p).norm() * 1e3);
     EXPECT_NEAR(e.displacement_mm, want, 0.3);
     EXPECT_EQ(e.ok, want <= 2.0) << e.reason;
-    if (!e.ok) EXPECT_THAT(e.reason, HasSubstr("camera moved since calibration"));
+    if (!e.ok) { EXPECT_THAT(e.reason, HasSubstr("camera moved since calibration")); }
   }
 }
 

@@ -202,7 +202,7 @@ TEST(TwinTest, HeldAlmostOkFractionDrawsOnlyWhenAsked) {
     SceneIntent x = DatasetIntent(DatasetTask::kBenchmark, i, c, 0.5, 0.5);
     ok += x.technician_ok;
     held += x.held_almost_ok;
-    if (x.held_almost_ok) EXPECT_TRUE(x.technician_ok);
+    if (x.held_almost_ok) { EXPECT_TRUE(x.technician_ok); }
   }
   EXPECT_NEAR(static_cast<double>(held) / ok, 0.5, 0.1);
   DatasetOptions o;
@@ -233,7 +233,7 @@ TEST(TwinTest, SecondOkFractionAddsASecondTechniciansOk) {
     ok += x.technician_ok;
     second += x.second_ok;
     EXPECT_EQ(x.second_ok, x.technician_ok);
-    if (x.second_ok) EXPECT_GE(x.technicians, 2);
+    if (x.second_ok) { EXPECT_GE(x.technicians, 2); }
   }
   EXPECT_GT(ok, 50);
   EXPECT_EQ(second, ok);

@@ -367,7 +367,7 @@ TEST_F(PipelineIntegrationTest, PatientMarkedHandsAreEstimatedWhenATechnicianSho
         EXPECT_FALSE(h.held_crop);
         if (h.ok && h.hand_height_mm && *h.hand_height_mm >= 30.0) ++raised_patient_ok;
       }
-      if (r.best_hand >= 0) EXPECT_TRUE(r.hands[r.best_hand].technician) << "frame " << f->id;
+      if (r.best_hand >= 0) { EXPECT_TRUE(r.hands[r.best_hand].technician) << "frame " << f->id; }
       if (!technician_ok || patient_hands == 0) {
         EXPECT_EQ(patient_estimated, 0) << "frame " << f->id;
       } else {

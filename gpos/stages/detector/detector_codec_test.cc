@@ -53,8 +53,8 @@ TEST(DetectorCodecTest, RoundTripRecoversBoxAngleAndVector) {
       EXPECT_NEAR(best->box.y0, o.box.y0, 1e-3);
       EXPECT_NEAR(best->box.x1, o.box.x1, 1e-3);
       EXPECT_NEAR(best->box.y1, o.box.y1, 1e-3);
-      if (o.angle_deg) EXPECT_NEAR(AngleDiffDeg(best->angle_deg, *o.angle_deg), 0.0, 1e-3);
-      if (o.assoc_px) EXPECT_NEAR((best->assoc_px - *o.assoc_px).norm(), 0.0, 1e-3);
+      if (o.angle_deg) { EXPECT_NEAR(AngleDiffDeg(best->angle_deg, *o.angle_deg), 0.0, 1e-3); }
+      if (o.assoc_px) { EXPECT_NEAR((best->assoc_px - *o.assoc_px).norm(), 0.0, 1e-3); }
     }
   }
 }

@@ -143,7 +143,7 @@ TEST(HandDetectorTest, WeakHandsAreAddedAndFlaggedLeavingTheOtherDetectionsAsThe
     EXPECT_EQ(strong[k].is_patient, da[k].is_patient);
   }
   for (const Detection& d : db)
-    if (d.category != 1) EXPECT_GE(d.score, plain.score_threshold) << "bodies and the bed keep the threshold";
+    if (d.category != 1) { EXPECT_GE(d.score, plain.score_threshold) << "bodies and the bed keep the threshold"; }
   weak.weak_hand_threshold = plain.score_threshold + 0.1f;
   EXPECT_THAT(HandDetector::Create(weak).status(),
               StatusIs(StatusCode::kInvalidArgument, HasSubstr("weak_hand_threshold")));
