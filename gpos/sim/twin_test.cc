@@ -186,16 +186,23 @@ TEST(TwinTest, HeldAlmostOkIsPlacedLikeTheOkButIsNotOkay) {
   EXPECT_GE(checked, 4);
 }
 
-TEST(TwinTest, HeldAlmostOkFractionDrawsOnlyWhenAsked) {
-  // 0: the intent stream is the one earlier datasets were made with (nothing extra is drawn).
-  Rng a(5), b(5);
+// The dataset options that add scenes (held almost-OKs, second OKs) draw nothing at 0: the intent
+// stream, and the generator after it, are the ones earlier datasets were made with.
+void ExpectTheEarlierIntentStreamAtZero(uint64_t seed) {
+  Rng a(seed), b(seed);
   for (int i = 0; i < 50; ++i) {
     SceneIntent x = DatasetIntent(DatasetTask::kHands, i, a, 0.5);
-    SceneIntent y = DatasetIntent(DatasetTask::kHands, i, b, 0.5, 0.0);
+    SceneIntent y = DatasetIntent(DatasetTask::kHands, i, b, 0.5, 0.0, 0.0);
     EXPECT_EQ(x.technician_ok, y.technician_ok);
+    EXPECT_EQ(x.technicians, y.technicians);
     EXPECT_FALSE(y.held_almost_ok);
+    EXPECT_FALSE(y.second_ok);
   }
   EXPECT_EQ(a.Uniform(), b.Uniform());
+}
+
+TEST(TwinTest, HeldAlmostOkFractionDrawsOnlyWhenAsked) {
+  ExpectTheEarlierIntentStreamAtZero(5);
   Rng c(6);
   int ok = 0, held = 0;
   for (int i = 0; i < 400; ++i) {
@@ -217,15 +224,7 @@ TEST(TwinTest, HeldAlmostOkFractionDrawsOnlyWhenAsked) {
 // --second-ok-fraction: the two_ok scene in the hands data. Nothing extra is drawn at 0; at 1 every
 // OK-holding frame has a second technician whose hand is an OK too, labelled OK.
 TEST(TwinTest, SecondOkFractionAddsASecondTechniciansOk) {
-  Rng a(7), b(7);
-  for (int i = 0; i < 50; ++i) {
-    SceneIntent x = DatasetIntent(DatasetTask::kHands, i, a, 0.5, 0.0);
-    SceneIntent y = DatasetIntent(DatasetTask::kHands, i, b, 0.5, 0.0, 0.0);
-    EXPECT_EQ(x.technician_ok, y.technician_ok);
-    EXPECT_EQ(x.technicians, y.technicians);
-    EXPECT_FALSE(y.second_ok);
-  }
-  EXPECT_EQ(a.Uniform(), b.Uniform());
+  ExpectTheEarlierIntentStreamAtZero(7);
   Rng c(8);
   int ok = 0, second = 0;
   for (int i = 0; i < 200; ++i) {
