@@ -161,6 +161,7 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     ForBenchRun(&ra, a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(seed), a.models,
                 a.threads, "gpos bench scenarios");
     ra.p.refine_crops = a.hand_path.refine_crops;
+    ra.p.dual_crops = a.hand_path.dual_crops;
     ra.p.track_crops = a.hand_path.track_crops;
     ra.p.continue_threshold = a.hand_path.continue_threshold;
     ra.p.held_crops = a.hand_path.held_crops;

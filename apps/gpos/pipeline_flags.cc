@@ -10,6 +10,10 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
   cmd->add_flag("--refine-crops,!--no-refine-crops", p->refine_crops,
                 std::string("crop each hand again from its landmarks and rerun the hand models (pipeline.h)") +
                     OnOff(p->refine_crops));
+  cmd->add_flag("--dual-crops,!--no-dual-crops", p->dual_crops,
+                std::string("score each hand on both its detector crop and its landmark-refined crop: OK only when "
+                            "both say so, a second operator when either does (pipeline.h)") +
+                    OnOff(p->dual_crops));
   cmd->add_option("--dedup-iou", p->dedup_min_iou,
                   "two technician hands whose landmark boxes overlap by this IoU are one hand (0: off; pipeline.h)")
       ->capture_default_str();
@@ -33,6 +37,7 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
 
 Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking) {
   Json j{{"refine_crops", p.refine_crops},
+         {"dual_crops", p.dual_crops},
          {"dedup_min_iou", p.dedup_min_iou},
          {"max_patient_hands", p.max_patient_hands}};
   if (with_tracking) {

@@ -169,6 +169,9 @@ Json FrameResult::ToJson() const {
         j["crop_angle_deg"] = h.crop_angle_deg;
       }
       j["ok_score"] = h.est.ok_prob;
+      j["ok_score_either"] = h.ok_score_either;
+      if (std::isfinite(h.ok_score_detector_crop)) j["ok_score_detector_crop"] = h.ok_score_detector_crop;
+      if (std::isfinite(h.ok_score_refined_crop)) j["ok_score_refined_crop"] = h.ok_score_refined_crop;
       // Thumb tip to index tip in the 3D pose, mm (the ring's closure; diagnostics, no rule uses it).
       j["thumb_index_tip_mm"] = (h.est.pose_aligned_mm[kThumbTip] - h.est.pose_aligned_mm[kIndexTip]).norm();
       j["ok"] = h.ok;
@@ -370,7 +373,8 @@ Json Pipeline::Describe() const {
               {"ok_threshold", I.o.ok_threshold}, {"tracking", I.o.track},
               {"continue_threshold", I.o.track ? I.o.continue_threshold : 0.f},
               {"dedup_min_iou", I.o.dedup_min_iou},  {"max_patient_hands", I.o.max_patient_hands},
-              {"held_crops", I.o.track && I.o.held_crops}};
+              {"held_crops", I.o.track && I.o.held_crops},
+              {"refine_crops", I.o.refine_crops},   {"dual_crops", I.o.dual_crops}};
 }
 
 FrameResult Pipeline::Skip(const Frame& frame) {
@@ -482,9 +486,12 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     }
     const auto t_crop = Clock::now();
     crop_ms += Ms(t0, t_crop);
-    if (I.o.refine_crops) {
+    const bool dual = I.o.dual_crops;
+    std::vector<std::pair<size_t, double>> detector_crop_ok;  // dual_crops: (n, its OK score)
+    if (I.o.refine_crops || dual) {
       // Landmarks on the crops from the detector's box (not on the ones already cut from
-      // keypoints), then those hands are cut again from their keypoints.
+      // keypoints), then those hands are cut again from their keypoints. dual_crops: the whole
+      // hand models on those first crops, their OK scores kept.
       std::vector<size_t> untracked;
       std::vector<hands::HandCropInput> first_crops;
       for (size_t n = 0; n < idx.size(); ++n)
@@ -493,13 +500,23 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
           first_crops.push_back(crops[n]);
         }
       if (!first_crops.empty()) {
-        GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> first, I.hand_models->RunLandmarks(first_crops));
-        ht.landmarks_ms += Ms(t_crop, Clock::now());
+        std::vector<hands::HandEstimate> first;
+        if (dual) {
+          hands::HandModelsTimings t1;
+          GPOS_ASSIGN_OR_RETURN(first, I.hand_models->Run(first_crops, &t1));
+          ht.landmarks_ms += t1.landmarks_ms;
+          ht.pose_ms += t1.pose_ms;
+        } else {
+          GPOS_ASSIGN_OR_RETURN(first, I.hand_models->RunLandmarks(first_crops));
+          ht.landmarks_ms += Ms(t_crop, Clock::now());
+        }
         for (size_t m = 0; m < untracked.size(); ++m) {
           const size_t n = untracked[m];
           HandResult& h = r.hands[idx[n]];
+          if (dual) h.ok_score_detector_crop = first[m].ok_prob;
           const RefinedCrop rc = RefinedCropFromKeypoints(first[m].keypoints_frame_px, frame, I.camera);
           if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
+          if (dual) detector_crop_ok.emplace_back(n, first[m].ok_prob);
           h.crop_box = rc.box;
           h.crop_angle_deg = rc.angle_deg;
           h.crop_refined = true;
@@ -511,6 +528,15 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> e, I.hand_models->Run(crops, &t));
     ht.landmarks_ms += t.landmarks_ms;
     ht.pose_ms += t.pose_ms;
+    for (size_t n = 0; n < idx.size(); ++n) r.hands[idx[n]].ok_score_either = e[n].ok_prob;
+    // dual_crops: the hand shows the OK only when both crops say so; a second hand counts when
+    // either does (PipelineOptions::dual_crops).
+    for (const auto& [n, detector_ok] : detector_crop_ok) {
+      HandResult& h = r.hands[idx[n]];
+      h.ok_score_refined_crop = e[n].ok_prob;
+      h.ok_score_either = std::max(detector_ok, e[n].ok_prob);
+      e[n].ok_prob = std::min(detector_ok, e[n].ok_prob);
+    }
     return e;
   };
   std::vector<int> order;

@@ -28,6 +28,7 @@
 //   if (r.best_hand >= 0 && r.hands[r.best_hand].target_scanner_mm) ...
 #pragma once
 
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -79,6 +80,16 @@ struct PipelineOptions {
   // landmarks went astray) is not used.
   bool refine_crops = false;
   double refine_min_iou = 0.3;
+  // Dual-crop scoring (implies refine_crops): the hand models run in full on both crops, the
+  // detector's and the landmark-refined one, and each hand keeps both OK scores. The hand's OK
+  // score (HandEstimate::ok_prob, what ok_threshold, the image-level score and the operator's
+  // dwell use) is the lower of the two: a hand shows the OK only when both crops say so. Its
+  // HandResult::ok_score_either, the higher of the two, is what a second hand is counted with
+  // (SAFETY.md rule 7: a second operator is seen when either crop shows its OK). The refined crop
+  // alone gains OK frames and loses non-OK ones (docs/pipeline.md "Crops from keypoints"); both
+  // crops together lose neither way. A hand whose refined crop is not used (refine_min_iou) has one
+  // score. Costs one more pose + gesture pass per hand over refine_crops.
+  bool dual_crops = false;
   // Crops that follow the hand: a technician hand whose detector box overlaps (IoU >= refine_min_iou)
   // the box of a hand estimated in the previous processed frame, and that hand's keypoint box
   // (the same IoU), is cropped from that hand's keypoints (their box and angle, as refine_crops),
@@ -166,6 +177,12 @@ struct HandResult {
   std::string target_source = "none";  // "depth" | "plane_fallback" | "none"
   std::string no_target_reason;        // "" when target_source == "depth"
   bool crop_refined = false;           // the estimate is from the landmark-refined crop
+  // dual_crops: the OK score on the detector's crop and on the refined one (NaN: that crop was not
+  // scored); est.ok_prob is the lower of the two, ok_score_either the higher. Without dual_crops
+  // ok_score_either == est.ok_prob.
+  double ok_score_detector_crop = std::numeric_limits<double>::quiet_NaN();
+  double ok_score_refined_crop = std::numeric_limits<double>::quiet_NaN();
+  double ok_score_either = 0;
   bool crop_tracked = false;           // ... from the previous frame's keypoints (track_crops)
   bool held_crop = false;  // no detection: the held track's crop from its last keypoints (held_crops)
   Box2d crop_box;                      // the box and angle the estimate's crop was cut from

@@ -20,6 +20,8 @@ Json HandEvidence(const HandCandidate& h, FrameId frame) {
          {"ok_score", h.ok_score},
          {"target_from_depth", h.target_from_depth},
          {"depth_valid_fraction", h.depth_valid_fraction}};
+  // Dual-crop scoring: the other crop's score, where it differs (HandCandidate::second_ok_score).
+  if (std::isfinite(h.second_ok_score) && h.second_ok_score != h.ok_score) j["second_ok_score"] = h.second_ok_score;
   j["target_scanner_mm"] = h.target_scanner_mm ? VecJson(*h.target_scanner_mm) : Json();
   j["hand_height_mm"] = h.hand_height_mm ? Json(*h.hand_height_mm) : Json();
   return j;
@@ -245,6 +247,11 @@ bool ConfirmationMachine::IsOk(const HandCandidate& h) const {
   return h.ok && std::isfinite(h.ok_score) && h.ok_score >= options_.ok_threshold;
 }
 
+double ConfirmationMachine::SecondScore(const HandCandidate& h) {
+  if (!std::isfinite(h.second_ok_score)) return h.ok_score;
+  return std::isfinite(h.ok_score) ? std::max(h.ok_score, h.second_ok_score) : h.second_ok_score;
+}
+
 std::string ConfirmationMachine::Ineligibility(const HandCandidate& h, bool* depth_dropout) const {
   bool dropout_ignored;
   bool& dropout = depth_dropout ? *depth_dropout : dropout_ignored;
@@ -308,7 +315,8 @@ bool ConfirmationMachine::GapTolerated(FrameId frame) const {
 }
 
 bool ConfirmationMachine::SecondOperator(const std::vector<const HandCandidate*>& ok_hands) const {
-  return !ok_hands.empty() && (ok_hands.size() + raised_patient_ok_.size() >= 2 || weak_second_);
+  return !ok_hands.empty() &&
+         (ok_hands.size() + second_crop_ok_.size() + raised_patient_ok_.size() >= 2 || weak_second_);
 }
 
 Json ConfirmationMachine::OperatorsEvidence(FrameId frame,
@@ -317,6 +325,7 @@ Json ConfirmationMachine::OperatorsEvidence(FrameId frame,
   for (const HandCandidate* h : ok_hands) tracks.push_back(h->track_id);
   Json j{{"frame", frame}, {"tracks", tracks}};
   if (!raised_patient_ok_.empty()) j["patient_marked"] = raised_patient_ok_;
+  if (!second_crop_ok_.empty()) j["second_score"] = second_crop_ok_;
   if (weak_second_) {
     const int64_t n = std::count(weak_second_history_.begin(), weak_second_history_.end(), true);
     j["weak_second"] = Json{{"tracks", weak_second_tracks_},
@@ -583,8 +592,18 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
   std::vector<const HandCandidate*> ok_hands;  // technician hands showing OK
   bool patient_ok = false;
   raised_patient_ok_.clear();
+  second_crop_ok_.clear();
   for (const HandCandidate& h : obs.hands) {
-    if (!IsOk(h)) continue;
+    const double second = SecondScore(h);
+    if (!IsOk(h)) {
+      // OK by its second score only (one crop of two): never an operator, but a second hand.
+      if (!(std::isfinite(second) && second >= options_.ok_threshold)) continue;
+      if (h.technician)
+        second_crop_ok_.push_back(h.track_id);
+      else if (RaisedPatientHand(h))
+        raised_patient_ok_.push_back(h.track_id);
+      continue;
+    }
     if (h.technician) {
       ok_hands.push_back(&h);
     } else {
@@ -596,7 +615,8 @@ Decision ConfirmationMachine::Observe(const WorkflowObservation& obs) {
   weak_second_tracks_.clear();
   if (options_.weak_second_ok_threshold > 0 && ok_hands.size() == 1) {
     for (const HandCandidate& h : obs.hands) {
-      if (&h == ok_hands.front() || !std::isfinite(h.ok_score) || h.ok_score < options_.weak_second_ok_threshold)
+      const double second = SecondScore(h);
+      if (&h == ok_hands.front() || !std::isfinite(second) || second < options_.weak_second_ok_threshold)
         continue;
       if (h.technician || RaisedPatientHand(h)) weak_second_tracks_.push_back(h.track_id);
     }

@@ -127,6 +127,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -145,6 +146,11 @@ struct HandCandidate {
   bool technician = false;                 // not the patient's hand (association + bed rule)
   double ok_score = 0;                     // OK probability, 0..1
   bool ok = false;                         // the perception's own OK flag
+  // The OK score this hand is counted with as a second hand beside an operator's OK (rule 7: a
+  // second OK hand, weak or not); NaN: ok_score. The perception's dual-crop scoring
+  // (PipelineOptions::dual_crops) gives the higher of its two crops' scores here and the lower as
+  // ok_score: to start or keep a dwell both crops must show the OK, to stop one either may.
+  double second_ok_score = std::numeric_limits<double>::quiet_NaN();
   std::optional<Vec3d> target_scanner_mm;  // surface point through the ring, scanner frame, mm
   bool target_from_depth = false;          // false: a plane-fallback (or no) target
   double depth_valid_fraction = 0;         // valid depth pixels around the ring, 0..1
@@ -321,6 +327,8 @@ class ConfirmationMachine {
   explicit ConfirmationMachine(const ConfirmationOptions& options);
 
   bool IsOk(const HandCandidate& h) const;
+  // The score h is counted with as a second hand: the higher of ok_score and second_ok_score.
+  static double SecondScore(const HandCandidate& h);
   // Frames of the dwell by frame id, its first sample to obs (dropped frames included).
   int64_t DwellFrames(const WorkflowObservation& obs) const { return obs.frame - samples_.front().frame + 1; }
   // "" when eligible; *depth_dropout (if given) says whether the reason is only a missing depth
@@ -363,6 +371,7 @@ class ConfirmationMachine {
   std::optional<Timestamp> last_tick_t_;        // latest Tick time
   std::string last_refusal_;                    // rate limit for refused events
   std::vector<int64_t> raised_patient_ok_;      // this frame's (raised_patient_ok_is_operator)
+  std::vector<int64_t> second_crop_ok_;         // technician hands OK by second_ok_score only
   std::optional<Timestamp> last_second_ok_;     // the last good frame with a second OK hand
   std::vector<int64_t> weak_second_tracks_;     // this frame's weak second OK hands
   std::vector<bool> weak_second_history_;       // the last weak_second_ok_frames good frames, oldest first

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <functional>
 #include <random>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -722,6 +723,84 @@ TEST(ConfirmationTest, SustainedWeakSecondOkIsASecondOperator) {
     Driver dr(o);
     dr.Frame({Tech(1), weak});
     EXPECT_TRUE(dr.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+  }
+}
+
+TEST(ConfirmationTest, SecondOkScoreCountsASecondHandButNeverAnOperator) {
+  // Dual-crop scoring: ok_score is the lower of a hand's two crops' scores, second_ok_score the
+  // higher. A hand OK on one crop only never starts or keeps a dwell, yet beside an operator's OK
+  // it is a second OK hand: refused, or a dwell cancelled, "one operator only".
+  HandCandidate one_crop = Tech(2, Vec3d(200, 50, -100));
+  one_crop.ok = false;
+  one_crop.ok_score = 0.2;
+  one_crop.second_ok_score = 0.8;
+  {
+    Driver dr;
+    for (int k = 0; k < 300; ++k) {
+      Decision d = dr.Frame({one_crop});
+      EXPECT_FALSE(d.has_event("pending")) << "frame " << k;
+    }
+    EXPECT_EQ(dr.m.state(), State::kIdle);
+  }
+  {
+    Driver dr;
+    Decision d = dr.Frame({Tech(1), one_crop});
+    ASSERT_EQ(Kinds(d), (std::vector<std::string>{"refused"}));
+    EXPECT_EQ(d.events[0].reason, "one operator only");
+    EXPECT_EQ(d.events[0].evidence["second_score"], Json::array({2}));
+    for (int k = 0; k < 200; ++k) EXPECT_FALSE(dr.Frame({Tech(1), one_crop}).has_event("pending"));
+  }
+  {
+    Driver dr;
+    for (int k = 0; k < 30; ++k) dr.Frame({Tech(1)});
+    Decision c = dr.Frame({Tech(1), one_crop});
+    ASSERT_EQ(Kinds(c), (std::vector<std::string>{"cancelled"}));
+    EXPECT_EQ(c.events[0].reason, "one operator only");
+  }
+  {
+    // Raised and marked the patient's, OK on one crop: a second operator too; lying on the body
+    // (10 mm): not, and the operator confirms.
+    HandCandidate raised = one_crop;
+    raised.technician = false;
+    Driver dr;
+    EXPECT_EQ(dr.Frame({Tech(1), raised}).events.at(0).reason, "one operator only");
+    HandCandidate lying = raised;
+    lying.hand_height_mm = 10.0;
+    Driver dr2;
+    dr2.Frame({Tech(1), lying});
+    EXPECT_TRUE(dr2.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+  }
+  {
+    // Both scores under the threshold, the higher one sustained over the weak second threshold:
+    // a weak second OK, as the same score in ok_score would be.
+    HandCandidate weak = one_crop;
+    weak.second_ok_score = 0.3;
+    weak.ok_score = 0.05;
+    Driver dr;
+    bool cancelled = false;
+    for (int k = 0; k < 30; ++k) cancelled = dr.Frame({Tech(1), weak}).has_event("cancelled") || cancelled;
+    EXPECT_TRUE(cancelled);
+    // NaN (no second score): the hand counts with its ok_score (0.05: nothing), and the operator
+    // confirms.
+    HandCandidate none = weak;
+    none.second_ok_score = std::numeric_limits<double>::quiet_NaN();
+    Driver dr2;
+    bool confirmed = false;
+    for (int k = 0; k < 200 && !confirmed; ++k) confirmed = dr2.Frame({Tech(1), none}).has_event("confirmed");
+    EXPECT_TRUE(confirmed);
+  }
+  {
+    // The operator's own hand at ok_score under the threshold and second_ok_score over it, alone:
+    // no second hand, the dwell does not grow (a frame without the OK), and nothing is refused.
+    HandCandidate dip = Tech(1);
+    dip.ok_score = 0.3;
+    dip.ok = false;
+    dip.second_ok_score = 0.9;
+    Driver dr;
+    for (int k = 0; k < 30; ++k) dr.Frame({Tech(1)});
+    Decision d = dr.Frame({dip});
+    EXPECT_FALSE(d.has_event("cancelled"));
+    EXPECT_EQ(dr.m.state(), State::kPending);
   }
 }
 

@@ -7,6 +7,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -164,6 +166,65 @@ TEST_F(PipelineIntegrationTest, TrackIdIsStableWhileTheOkHandIsHeld) {
   int most = 0;
   for (const auto& [id, n] : ok_ids) most = std::max(most, n);
   EXPECT_GE(most, ok_frames * 9 / 10) << ok_ids.size() << " ids";
+}
+
+TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
+  // ok_hold seed 3 over its hold, the same frames through three pipelines: the detector's crops,
+  // refine_crops and dual_crops. Each dual-crop hand's two scores are the other two pipelines'
+  // (the same crops, the same models); its OK score is the lower, ok_score_either the higher.
+  // Without dual_crops ok_score_either is the OK score itself.
+  std::vector<std::unique_ptr<Pipeline>> pipes;
+  for (int mode = 0; mode < 3; ++mode) {
+    PipelineOptions po;
+    po.models_dir = ModelsDir();
+    po.dedup_min_iou = 0;  // the same hands in all three, whatever their keypoints
+    po.refine_crops = mode == 1;
+    po.dual_crops = mode == 2;
+    GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
+    pipes.push_back(std::move(pipe));
+  }
+  GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("ok_hold?seed=3", 2));
+  for (auto& p : pipes) GPOS_ASSERT_OK(p->SetCalibration(src->camera(), src->T_scanner_from_camera()));
+  int processed = 0, dual_hands = 0, differ = 0;
+  while (processed < 12) {
+    GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
+    ASSERT_TRUE(f.has_value());
+    if (f->timestamp.seconds() < 2.0) continue;
+    std::vector<FrameResult> r;
+    for (auto& p : pipes) {
+      GPOS_ASSERT_OK_AND_ASSIGN(FrameResult x, p->Process(*f));
+      r.push_back(std::move(x));
+    }
+    ASSERT_EQ(r[0].hands.size(), r[2].hands.size());
+    ASSERT_EQ(r[1].hands.size(), r[2].hands.size());
+    for (size_t i = 0; i < r[2].hands.size(); ++i) {
+      const HandResult &plain = r[0].hands[i], &refined = r[1].hands[i], &dual = r[2].hands[i];
+      ASSERT_EQ(plain.estimated, dual.estimated);
+      if (!dual.estimated) continue;
+      EXPECT_DOUBLE_EQ(plain.ok_score_either, plain.est.ok_prob);
+      EXPECT_DOUBLE_EQ(refined.ok_score_either, refined.est.ok_prob);
+      EXPECT_FALSE(std::isfinite(plain.ok_score_detector_crop));
+      ASSERT_TRUE(std::isfinite(dual.ok_score_detector_crop)) << "frame " << f->id;
+      EXPECT_NEAR(dual.ok_score_detector_crop, plain.est.ok_prob, 1e-6) << "frame " << f->id;
+      EXPECT_EQ(dual.crop_refined, refined.crop_refined);
+      if (!dual.crop_refined) {
+        EXPECT_NEAR(dual.est.ok_prob, plain.est.ok_prob, 1e-6);
+        EXPECT_DOUBLE_EQ(dual.ok_score_either, dual.est.ok_prob);
+        continue;
+      }
+      ++dual_hands;
+      EXPECT_NEAR(dual.ok_score_refined_crop, refined.est.ok_prob, 1e-6) << "frame " << f->id;
+      EXPECT_DOUBLE_EQ(dual.est.ok_prob, std::min(dual.ok_score_detector_crop, dual.ok_score_refined_crop));
+      EXPECT_DOUBLE_EQ(dual.ok_score_either, std::max(dual.ok_score_detector_crop, dual.ok_score_refined_crop));
+      EXPECT_EQ(dual.ok, dual.est.ok_prob >= pipes[2]->ok_threshold());
+      differ += std::abs(dual.ok_score_detector_crop - dual.ok_score_refined_crop) > 1e-3;
+    }
+    // The image-level score is the operator's: the lower of each hand's two.
+    EXPECT_LE(r[2].max_ok_score, std::max(r[0].max_ok_score, r[1].max_ok_score) + 1e-9);
+    ++processed;
+  }
+  EXPECT_GE(dual_hands, 10) << "of 12 frames with the OK hand";
+  EXPECT_GE(differ, 1) << "the two crops never scored apart: the test would not see a swap";
 }
 
 TEST_F(PipelineIntegrationTest, CropsFromKeypointsRefineAndFollowTheHand) {
