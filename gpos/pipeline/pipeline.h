@@ -88,8 +88,12 @@ struct PipelineOptions {
   // (SAFETY.md rule 7: a second operator is seen when either crop shows its OK). The refined crop
   // alone gains OK frames and loses non-OK ones (docs/pipeline.md "Crops from keypoints"); both
   // crops together lose neither way. A hand whose refined crop is not used (refine_min_iou) has one
-  // score. Costs one more pose + gesture pass per hand over refine_crops.
-  bool dual_crops = false;
+  // score. Costs one more pose + gesture pass per hand over refine_crops. On by default (session
+  // 19, docs/pipeline.md "Dual-crop scoring"): on the twin's validation frames the same OK frames
+  // as the detector's crop alone and 3.3 points more of the held almost-OKs rejected, and neither
+  // scene that still moved with the detector's crop alone (two_ok 104004, almost_ok 100243) moves.
+  // Off (--no-dual-crops): the detector's crop only, or with refine_crops the refined one only.
+  bool dual_crops = true;
   // Crops that follow the hand: a technician hand whose detector box overlaps (IoU >= refine_min_iou)
   // the box of a hand estimated in the previous processed frame, and that hand's keypoint box
   // (the same IoU), is cropped from that hand's keypoints (their box and angle, as refine_crops),

@@ -236,6 +236,7 @@ TEST_F(PipelineIntegrationTest, CropsFromKeypointsRefineAndFollowTheHand) {
     GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("ok_hold?seed=3", 2));
     PipelineOptions po;
     po.models_dir = ModelsDir();
+    po.dual_crops = false;  // one crop per hand: the refined one, or the tracked one
     po.refine_crops = mode == 0;
     po.track_crops = mode == 1;
     if (mode == 1) {  // with one hand, one result and track continuation: their invariants below
