@@ -217,6 +217,7 @@ Json FrameResult::ToJson() const {
               {"n_technician", n_technician},
               {"n_patient", n_patient},
               {"duplicate_hands", duplicate_hands},
+              {"refined_pass_skipped", refined_pass_skipped},
               {"best_hand", best_hand},
               {"max_ok_score", max_ok_score},
               {"hands", hands_json},
@@ -457,7 +458,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
   std::vector<bool> prev_used(I.prev_crops.size(), false);
   hands::HandModelsTimings ht;
   double crop_ms = 0;
-  const auto estimate = [&](const std::vector<int>& idx) -> StatusOr<std::vector<hands::HandEstimate>> {
+  const auto estimate = [&](const std::vector<int>& idx, bool force_refine) -> StatusOr<std::vector<hands::HandEstimate>> {
     const auto t0 = Clock::now();
     std::vector<hands::HandCropInput> crops;
     crops.reserve(idx.size());
@@ -488,6 +489,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     crop_ms += Ms(t0, t_crop);
     const bool dual = I.o.dual_crops;
     std::vector<std::pair<size_t, double>> detector_crop_ok;  // dual_crops: (n, its OK score)
+    std::vector<std::optional<hands::HandEstimate>> known(idx.size());  // estimated already
     if (I.o.refine_crops || dual) {
       // Landmarks on the crops from the detector's box (not on the ones already cut from
       // keypoints), then those hands are cut again from their keypoints. dual_crops: the whole
@@ -501,22 +503,38 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
         }
       if (!first_crops.empty()) {
         std::vector<hands::HandEstimate> first;
+        bool refine_now = true;
         if (dual) {
           hands::HandModelsTimings t1;
           GPOS_ASSIGN_OR_RETURN(first, I.hand_models->Run(first_crops, &t1));
           ht.landmarks_ms += t1.landmarks_ms;
           ht.pose_ms += t1.pose_ms;
+          // The refined crops only where they can change a decision: a hand is the operator's
+          // only when both crops show the OK, so in a frame where no hand shows it on the
+          // detector's crop there is no operator, and a second hand's score changes nothing
+          // (PipelineOptions::dual_crops). Always while a track is held (its enable reads the
+          // lower score) and when a hand's crop came from elsewhere (its score is not known yet).
+          refine_now = force_refine || untracked.size() < idx.size() || I.held_track.has_value() ||
+                       std::any_of(first.begin(), first.end(),
+                                   [&](const hands::HandEstimate& x) { return x.ok_prob >= I.o.ok_threshold; });
+          for (size_t m = 0; m < untracked.size(); ++m) {
+            r.hands[idx[untracked[m]]].ok_score_detector_crop = first[m].ok_prob;
+            known[untracked[m]] = first[m];
+          }
+          if (!refine_now) r.refined_pass_skipped = true;
         } else {
           GPOS_ASSIGN_OR_RETURN(first, I.hand_models->RunLandmarks(first_crops));
           ht.landmarks_ms += Ms(t_crop, Clock::now());
         }
-        for (size_t m = 0; m < untracked.size(); ++m) {
+        for (size_t m = 0; m < untracked.size() && refine_now; ++m) {
           const size_t n = untracked[m];
           HandResult& h = r.hands[idx[n]];
-          if (dual) h.ok_score_detector_crop = first[m].ok_prob;
           const RefinedCrop rc = RefinedCropFromKeypoints(first[m].keypoints_frame_px, frame, I.camera);
           if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
-          if (dual) detector_crop_ok.emplace_back(n, first[m].ok_prob);
+          if (dual) {
+            detector_crop_ok.emplace_back(n, first[m].ok_prob);
+            known[n].reset();
+          }
           h.crop_box = rc.box;
           h.crop_angle_deg = rc.angle_deg;
           h.crop_refined = true;
@@ -524,10 +542,24 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
         }
       }
     }
-    hands::HandModelsTimings t;
-    GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> e, I.hand_models->Run(crops, &t));
-    ht.landmarks_ms += t.landmarks_ms;
-    ht.pose_ms += t.pose_ms;
+    // The hand models on every crop not estimated already.
+    std::vector<hands::HandCropInput> todo;
+    std::vector<size_t> todo_n;
+    for (size_t n = 0; n < idx.size(); ++n)
+      if (!known[n]) {
+        todo.push_back(crops[n]);
+        todo_n.push_back(n);
+      }
+    std::vector<hands::HandEstimate> e(idx.size());
+    if (!todo.empty()) {
+      hands::HandModelsTimings t;
+      GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> run, I.hand_models->Run(todo, &t));
+      ht.landmarks_ms += t.landmarks_ms;
+      ht.pose_ms += t.pose_ms;
+      for (size_t k = 0; k < todo_n.size(); ++k) e[todo_n[k]] = std::move(run[k]);
+    }
+    for (size_t n = 0; n < idx.size(); ++n)
+      if (known[n]) e[n] = std::move(*known[n]);
     for (size_t n = 0; n < idx.size(); ++n) r.hands[idx[n]].ok_score_either = e[n].ok_prob;
     // dual_crops: the hand shows the OK only when both crops say so; a second hand counts when
     // either does (PipelineOptions::dual_crops).
@@ -545,7 +577,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
   const auto by_score = [&](int a, int b) { return r.hands[a].det.score > r.hands[b].det.score; };
   std::stable_sort(order.begin(), order.end(), by_score);
   if (static_cast<int>(order.size()) > I.o.max_hands) order.resize(I.o.max_hands);
-  GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, estimate(order));
+  GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> est, estimate(order, false));
   const bool technician_ok = std::any_of(est.begin(), est.end(), [&](const hands::HandEstimate& e) {
     return e.ok_prob >= I.o.ok_threshold;
   });
@@ -556,7 +588,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     std::stable_sort(patient.begin(), patient.end(), by_score);
     if (static_cast<int>(patient.size()) > I.o.max_patient_hands) patient.resize(I.o.max_patient_hands);
     if (!patient.empty()) {
-      GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> more, estimate(patient));
+      GPOS_ASSIGN_OR_RETURN(std::vector<hands::HandEstimate> more, estimate(patient, true));
       order.insert(order.end(), patient.begin(), patient.end());
       est.insert(est.end(), more.begin(), more.end());
     }

@@ -88,10 +88,15 @@ struct PipelineOptions {
   // (SAFETY.md rule 7: a second operator is seen when either crop shows its OK). The refined crop
   // alone gains OK frames and loses non-OK ones (docs/pipeline.md "Crops from keypoints"); both
   // crops together lose neither way. A hand whose refined crop is not used (refine_min_iou) has one
-  // score. Costs one more pose + gesture pass per hand over refine_crops. On by default (session
+  // score. In a frame where no technician hand shows the OK on its detector's crop, no hand can be
+  // the operator's and a second hand changes nothing, so the refined crops are not cut (unless a
+  // track is held, or a hand's crop came from track_crops or held_crops):
+  // FrameResult::refined_pass_skipped, each hand's one score its OK score. Otherwise costs one
+  // more landmark, pose and gesture pass per hand. On by default (session
   // 19, docs/pipeline.md "Dual-crop scoring"): on the twin's validation frames the same OK frames
   // as the detector's crop alone and 3.3 points more of the held almost-OKs rejected, and neither
-  // scene that still moved with the detector's crop alone (two_ok 104004, almost_ok 100243) moves.
+  // scene that still moved with the detector's crop alone (two_ok 104004, almost_ok 100243, the
+  // second by chance) moves.
   // Off (--no-dual-crops): the detector's crop only, or with refine_crops the refined one only.
   bool dual_crops = true;
   // Crops that follow the hand: a technician hand whose detector box overlaps (IoU >= refine_min_iou)
@@ -203,6 +208,9 @@ struct FrameResult {
   double max_ok_score = 0;  // that score (the paper's image-level score); 0 without one
   int n_technician = 0, n_patient = 0;
   int duplicate_hands = 0;  // hands dropped as a second view of another (dedup_min_iou)
+  // dual_crops: no technician hand showed the OK on its detector's crop (and no track was held),
+  // so the refined crops were not cut: each hand's OK score is its detector crop's.
+  bool refined_pass_skipped = false;
   // Milliseconds per stage: detect, crop, landmarks, pose, localize (depth + geometry), track; and
   // total (the whole Process call).
   std::map<std::string, double> stage_ms;

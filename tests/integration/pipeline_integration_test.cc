@@ -169,10 +169,11 @@ TEST_F(PipelineIntegrationTest, TrackIdIsStableWhileTheOkHandIsHeld) {
 }
 
 TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
-  // ok_hold seed 3 over its hold, the same frames through three pipelines: the detector's crops,
-  // refine_crops and dual_crops. Each dual-crop hand's two scores are the other two pipelines'
-  // (the same crops, the same models); its OK score is the lower, ok_score_either the higher.
-  // Without dual_crops ok_score_either is the OK score itself.
+  // ok_hold seed 3 before and over its hold, the same frames through three pipelines: the
+  // detector's crops, refine_crops and dual_crops. Each dual-crop hand's two scores are the other
+  // two pipelines' (the same crops, the same models); its OK score is the lower, ok_score_either
+  // the higher. Without dual_crops ok_score_either is the OK score itself. Frames where no hand
+  // shows the OK on the detector's crop skip the refined crops.
   std::vector<std::unique_ptr<Pipeline>> pipes;
   for (int mode = 0; mode < 3; ++mode) {
     PipelineOptions po;
@@ -185,11 +186,13 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
   }
   GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("ok_hold?seed=3", 2));
   for (auto& p : pipes) GPOS_ASSERT_OK(p->SetCalibration(src->camera(), src->T_scanner_from_camera()));
-  int processed = 0, dual_hands = 0, differ = 0;
-  while (processed < 12) {
+  int processed = 0, dual_hands = 0, differ = 0, skipped = 0;
+  // 1.05-1.25 s: the technician's hand on its way in (scored 0.05-0.17, no OK yet), then the hold.
+  while (processed < 20) {
     GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
     ASSERT_TRUE(f.has_value());
-    if (f->timestamp.seconds() < 2.0) continue;
+    const double t = f->timestamp.seconds();
+    if (!((t >= 1.05 && t < 1.25) || t >= 2.0)) continue;
     std::vector<FrameResult> r;
     for (auto& p : pipes) {
       GPOS_ASSERT_OK_AND_ASSIGN(FrameResult x, p->Process(*f));
@@ -197,6 +200,12 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
     }
     ASSERT_EQ(r[0].hands.size(), r[2].hands.size());
     ASSERT_EQ(r[1].hands.size(), r[2].hands.size());
+    // The refined crops are cut exactly in the frames where a technician hand shows the OK on its
+    // detector's crop (no track is held here).
+    bool any_ok = false;
+    for (const HandResult& h : r[0].hands) any_ok = any_ok || (h.technician && h.est.ok_prob >= pipes[0]->ok_threshold());
+    EXPECT_EQ(r[2].refined_pass_skipped, !any_ok) << "frame " << f->id;
+    skipped += r[2].refined_pass_skipped;
     for (size_t i = 0; i < r[2].hands.size(); ++i) {
       const HandResult &plain = r[0].hands[i], &refined = r[1].hands[i], &dual = r[2].hands[i];
       ASSERT_EQ(plain.estimated, dual.estimated);
@@ -206,7 +215,7 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
       EXPECT_FALSE(std::isfinite(plain.ok_score_detector_crop));
       ASSERT_TRUE(std::isfinite(dual.ok_score_detector_crop)) << "frame " << f->id;
       EXPECT_NEAR(dual.ok_score_detector_crop, plain.est.ok_prob, 1e-6) << "frame " << f->id;
-      EXPECT_EQ(dual.crop_refined, refined.crop_refined);
+      EXPECT_EQ(dual.crop_refined, refined.crop_refined && !r[2].refined_pass_skipped);
       if (!dual.crop_refined) {
         EXPECT_NEAR(dual.est.ok_prob, plain.est.ok_prob, 1e-6);
         EXPECT_DOUBLE_EQ(dual.ok_score_either, dual.est.ok_prob);
@@ -223,7 +232,9 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
     EXPECT_LE(r[2].max_ok_score, std::max(r[0].max_ok_score, r[1].max_ok_score) + 1e-9);
     ++processed;
   }
-  EXPECT_GE(dual_hands, 10) << "of 12 frames with the OK hand";
+  EXPECT_GE(dual_hands, 10) << "of 20 frames, 12 or more with the OK hand";
+  EXPECT_GE(skipped, 1) << "no frame without an OK: the skip is not tested";
+  EXPECT_LE(skipped, 10);
   EXPECT_GE(differ, 1) << "the two crops never scored apart: the test would not see a swap";
 }
 
