@@ -1499,6 +1499,15 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
   auto is_ok = [&](const HandCandidate& h) {
     return h.ok && std::isfinite(h.ok_score) && h.ok_score >= o.ok_threshold;
   };
+  // OK on either crop (dual-crop scoring: second_ok_score): counts as a second hand, never an operator.
+  auto either_ok = [&](const HandCandidate& h) {
+    const double hi = std::isfinite(h.second_ok_score) ? std::max(h.ok_score, h.second_ok_score) : h.ok_score;
+    return is_ok(h) || (std::isfinite(hi) && hi >= o.ok_threshold);
+  };
+  auto raised = [&](const HandCandidate& h) {
+    return !h.technician && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm &&
+           *h.hand_height_mm <= o.raised_patient_max_height_mm;
+  };
   auto eligible = [&](const HandCandidate& h) {
     return h.technician && is_ok(h) && h.target_scanner_mm && h.target_from_depth &&
            h.target_scanner_mm->allFinite() &&
@@ -1515,13 +1524,13 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     if (log[j].type != LogEntry::kObs) continue;
     if (t_s - log[j].obs.t.us >= std::llround(o.operator_clear_s * 1e6)) break;
     if (!good_frame(j)) continue;
-    int n_ok = 0, n_raised = 0;
+    int n_ok = 0, n_second = 0, n_raised = 0;
     for (const HandCandidate& h : log[j].obs.hands) {
       n_ok += h.technician && is_ok(h);
-      n_raised += !h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm &&
-                  *h.hand_height_mm <= o.raised_patient_max_height_mm;
+      n_second += h.technician && !is_ok(h) && either_ok(h);
+      n_raised += either_ok(h) && raised(h);
     }
-    if (n_ok >= 2 || (n_ok == 1 && n_raised > 0 && o.raised_patient_ok_is_operator))
+    if ((n_ok >= 1 && n_ok + n_second >= 2) || (n_ok == 1 && n_raised > 0 && o.raised_patient_ok_is_operator))
       return "a second OK hand less than operator_clear_s before the dwell";
   }
   // The dwell: every entry from i_s to i_c.
@@ -1537,16 +1546,16 @@ std::string CheckStart(const std::vector<LogEntry>& log, size_t k_start,
     }
     if (e.type != LogEntry::kObs) return "a caller action during the dwell";
     if (!good_frame(i)) return "bad frame during the dwell";
-    int n_ok = 0, n_raised_patient_ok = 0;
+    int n_ok = 0, n_second = 0, n_raised_patient_ok = 0;
     const HandCandidate* mine = nullptr;
     for (const HandCandidate& h : e.obs.hands) {
       if (h.technician && is_ok(h)) ++n_ok;
-      if (!h.technician && is_ok(h) && h.hand_height_mm && *h.hand_height_mm >= o.min_hand_height_mm &&
-          *h.hand_height_mm <= o.raised_patient_max_height_mm)
-        ++n_raised_patient_ok;
+      if (h.technician && !is_ok(h) && either_ok(h)) ++n_second;
+      if (either_ok(h) && raised(h)) ++n_raised_patient_ok;
       if (h.track_id == r.track_id && !mine) mine = &h;
     }
     if (n_ok > 1) return "two OK hands during the dwell";
+    if (n_ok == 1 && n_second > 0) return "a second hand OK on one crop beside the operator's during the dwell";
     if (n_ok == 1 && n_raised_patient_ok > 0 && o.raised_patient_ok_is_operator)
       return "a raised patient-marked OK hand beside the technician's during the dwell";
     if (n_ok == 1 && !(mine && mine->technician && is_ok(*mine)))
@@ -1768,6 +1777,7 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
         HandCandidate other = Tech(200 + track, base + Vec3d(0, 0, 100));
         other.ok = false;
         other.ok_score = 0.1;
+        if (u(rng) < 0.4) other.second_ok_score = 0.5 + 0.5 * u(rng);  // OK on one crop only
         obs.hands.push_back(other);
       }
       if (patient_only ? u(rng) < 0.8 : u(rng) < 0.1) {
@@ -1777,6 +1787,11 @@ TEST(ConfirmationTest, PropertyStartMotionOnlyWhenEveryPreconditionHeld) {
         // gave the patient: a second operator while a technician shows the OK).
         const double heights[] = {8.0, 8.0, 8.0, 8.0, 8.0, 8.0, 8.0, 900.0, 60.0, 400.0};
         p.hand_height_mm = heights[rng() % 10];
+        if (u(rng) < 0.2) {  // OK on one crop only
+          p.ok = false;
+          p.ok_score = 0.2;
+          p.second_ok_score = 0.9;
+        }
         obs.hands.push_back(p);
       }
       std::shuffle(obs.hands.begin(), obs.hands.end(), rng);
