@@ -36,8 +36,11 @@ void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
       std::string label = h.track_id > 0 ? "patient #" + std::to_string(h.track_id) : "patient";
       const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
       if (h.estimated) {
-        char score[32];
-        std::snprintf(score, sizeof(score), " OK %.2f", h.est.ok_prob);
+        char score[48];
+        if (std::isfinite(h.ok_score_refined_crop))  // dual crops: the detector's | the refined one's
+          std::snprintf(score, sizeof(score), " OK %.2f|%.2f", h.ok_score_detector_crop, h.ok_score_refined_crop);
+        else
+          std::snprintf(score, sizeof(score), " OK %.2f", h.est.ok_prob);
         label += score;
         Skeleton(img, h.est.keypoints_frame_px, ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255));
       }
@@ -46,12 +49,20 @@ void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
     }
     char label[64] = "";
     const std::string id = h.track_id > 0 ? "#" + std::to_string(h.track_id) + " " : "";
-    if (h.estimated)
+    // Dual crops: both scores, the detector crop's | the refined crop's; yellow when only one
+    // shows the OK (a second hand to the workflow, never an operator).
+    const bool dual = h.estimated && std::isfinite(h.ok_score_refined_crop);
+    if (dual)
+      std::snprintf(label, sizeof(label), "%sOK %.2f|%.2f", id.c_str(), h.ok_score_detector_crop,
+                    h.ok_score_refined_crop);
+    else if (h.estimated)
       std::snprintf(label, sizeof(label), "%sOK %.2f", id.c_str(), h.est.ok_prob);
     else
       std::snprintf(label, sizeof(label), "%s", id.c_str());
     const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
-    Text(img, label, top, ok ? cv::Scalar(0, 255, 0) : cv::Scalar(220, 220, 220));
+    const bool one_crop_ok = dual && !ok && h.ok_score_either >= ok_threshold;
+    Text(img, label, top,
+         ok ? cv::Scalar(0, 255, 0) : one_crop_ok ? cv::Scalar(0, 220, 255) : cv::Scalar(220, 220, 220));
     if (!h.estimated) continue;
     Skeleton(img, h.est.keypoints_frame_px, cv::Scalar(0, 230, 0));
     cv::circle(*img, P(h.ring_px_smoothed), 3, cv::Scalar(0, 230, 255), -1, cv::LINE_AA);
