@@ -85,7 +85,7 @@ workflow::WorkflowObservation ToObservation(const pipeline::FrameResult& r, bool
     c.track_id = h.track_id;
     c.technician = h.technician;
     c.ok_score = h.estimated ? h.est.ok_prob : 0.0;
-    c.second_ok_score = h.estimated ? h.ok_score_either : 0.0;  // dual_crops: the higher crop's
+    c.second_ok_score = h.estimated ? h.ok_score_either() : 0.0;  // dual_crops: the higher crop's
     c.ok = h.ok;
     c.target_scanner_mm = h.target_scanner_mm_smoothed;
     c.target_from_depth = h.target_source == "depth";

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <opencv2/imgproc.hpp>
 
 #include "gpos/core/hand.h"
@@ -23,6 +24,15 @@ void Skeleton(cv::Mat* img, const HandKeypoints2d& kp, const cv::Scalar& colour)
   for (int k = 1; k < kNumHandKeypoints; ++k)
     cv::line(*img, P(kp[parents[k]]), P(kp[k]), colour, 1, cv::LINE_AA);
 }
+// "OK 0.97", or with dual crops both scores, the detector crop's | the refined crop's: "OK 0.05|0.50".
+std::string OkText(const HandResult& h) {
+  char t[48];
+  if (std::isfinite(h.ok_score_refined_crop))
+    std::snprintf(t, sizeof(t), "OK %.2f|%.2f", h.ok_score_detector_crop, h.ok_score_refined_crop);
+  else
+    std::snprintf(t, sizeof(t), "OK %.2f", h.est.ok_prob);
+  return t;
+}
 }  // namespace
 
 void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
@@ -36,31 +46,18 @@ void DrawFrameResult(const FrameResult& r, cv::Mat* img, double ok_threshold) {
       std::string label = h.track_id > 0 ? "patient #" + std::to_string(h.track_id) : "patient";
       const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
       if (h.estimated) {
-        char score[48];
-        if (std::isfinite(h.ok_score_refined_crop))  // dual crops: the detector's | the refined one's
-          std::snprintf(score, sizeof(score), " OK %.2f|%.2f", h.ok_score_detector_crop, h.ok_score_refined_crop);
-        else
-          std::snprintf(score, sizeof(score), " OK %.2f", h.est.ok_prob);
-        label += score;
+        label += " " + OkText(h);
         Skeleton(img, h.est.keypoints_frame_px, ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255));
       }
       Text(img, label, top, ok ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 140, 255));
       continue;
     }
-    char label[64] = "";
     const std::string id = h.track_id > 0 ? "#" + std::to_string(h.track_id) + " " : "";
-    // Dual crops: both scores, the detector crop's | the refined crop's; yellow when only one
-    // shows the OK (a second hand to the workflow, never an operator).
-    const bool dual = h.estimated && std::isfinite(h.ok_score_refined_crop);
-    if (dual)
-      std::snprintf(label, sizeof(label), "%sOK %.2f|%.2f", id.c_str(), h.ok_score_detector_crop,
-                    h.ok_score_refined_crop);
-    else if (h.estimated)
-      std::snprintf(label, sizeof(label), "%sOK %.2f", id.c_str(), h.est.ok_prob);
-    else
-      std::snprintf(label, sizeof(label), "%s", id.c_str());
+    const std::string label = h.estimated ? id + OkText(h) : id;
+    // Yellow when only one crop of two shows the OK (a second hand to the workflow, never an
+    // operator); with one crop scored ok_score_either() is the OK score itself.
     const bool ok = h.estimated && h.est.ok_prob >= ok_threshold;
-    const bool one_crop_ok = dual && !ok && h.ok_score_either >= ok_threshold;
+    const bool one_crop_ok = h.estimated && !ok && h.ok_score_either() >= ok_threshold;
     Text(img, label, top,
          ok ? cv::Scalar(0, 255, 0) : one_crop_ok ? cv::Scalar(0, 220, 255) : cv::Scalar(220, 220, 220));
     if (!h.estimated) continue;

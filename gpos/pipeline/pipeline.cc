@@ -169,7 +169,7 @@ Json FrameResult::ToJson() const {
         j["crop_angle_deg"] = h.crop_angle_deg;
       }
       j["ok_score"] = h.est.ok_prob;
-      j["ok_score_either"] = h.ok_score_either;
+      j["ok_score_either"] = h.ok_score_either();
       if (std::isfinite(h.ok_score_detector_crop)) j["ok_score_detector_crop"] = h.ok_score_detector_crop;
       if (std::isfinite(h.ok_score_refined_crop)) j["ok_score_refined_crop"] = h.ok_score_refined_crop;
       // Thumb tip to index tip in the 3D pose, mm (the ring's closure; diagnostics, no rule uses it).
@@ -560,13 +560,11 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     }
     for (size_t n = 0; n < idx.size(); ++n)
       if (known[n]) e[n] = std::move(*known[n]);
-    for (size_t n = 0; n < idx.size(); ++n) r.hands[idx[n]].ok_score_either = e[n].ok_prob;
     // dual_crops: the hand shows the OK only when both crops say so; a second hand counts when
     // either does (PipelineOptions::dual_crops).
     for (const auto& [n, detector_ok] : detector_crop_ok) {
       HandResult& h = r.hands[idx[n]];
       h.ok_score_refined_crop = e[n].ok_prob;
-      h.ok_score_either = std::max(detector_ok, e[n].ok_prob);
       e[n].ok_prob = std::min(detector_ok, e[n].ok_prob);
     }
     return e;

@@ -28,6 +28,8 @@
 //   if (r.best_hand >= 0 && r.hands[r.best_hand].target_scanner_mm) ...
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 #include <map>
 #include <memory>
@@ -84,7 +86,7 @@ struct PipelineOptions {
   // detector's and the landmark-refined one, and each hand keeps both OK scores. The hand's OK
   // score (HandEstimate::ok_prob, what ok_threshold, the image-level score and the operator's
   // dwell use) is the lower of the two: a hand shows the OK only when both crops say so. Its
-  // HandResult::ok_score_either, the higher of the two, is what a second hand is counted with
+  // HandResult::ok_score_either(), the higher of the two, is what a second hand is counted with
   // (SAFETY.md rule 7: a second operator is seen when either crop shows its OK). The refined crop
   // alone gains OK frames and loses non-OK ones (docs/pipeline.md "Crops from keypoints"); both
   // crops together lose neither way. A hand whose refined crop is not used (refine_min_iou) has one
@@ -187,11 +189,14 @@ struct HandResult {
   std::string no_target_reason;        // "" when target_source == "depth"
   bool crop_refined = false;           // the estimate is from the landmark-refined crop
   // dual_crops: the OK score on the detector's crop and on the refined one (NaN: that crop was not
-  // scored); est.ok_prob is the lower of the two, ok_score_either the higher. Without dual_crops
-  // ok_score_either == est.ok_prob.
+  // scored); est.ok_prob is the lower of the two, ok_score_either() the higher. With one crop
+  // scored (no dual_crops, or the refined crop not cut) ok_score_either() == est.ok_prob.
   double ok_score_detector_crop = std::numeric_limits<double>::quiet_NaN();
   double ok_score_refined_crop = std::numeric_limits<double>::quiet_NaN();
-  double ok_score_either = 0;
+  double ok_score_either() const {
+    return std::isfinite(ok_score_refined_crop) ? std::max(ok_score_detector_crop, ok_score_refined_crop)
+                                                : est.ok_prob;
+  }
   bool crop_tracked = false;           // ... from the previous frame's keypoints (track_crops)
   bool held_crop = false;  // no detection: the held track's crop from its last keypoints (held_crops)
   Box2d crop_box;                      // the box and angle the estimate's crop was cut from

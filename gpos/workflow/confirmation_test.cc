@@ -95,6 +95,13 @@ struct Driver {
   }
 };
 
+// A technician's OK (track 1) beside `other` in its first frame, then alone: confirmed?
+bool ConfirmsAfterAFrameBeside(const HandCandidate& other, const ConfirmationOptions& o = {}) {
+  Driver dr(o);
+  dr.Frame({Tech(1), other});
+  return dr.HoldUntilConfirmed(Tech(1)).has_event("confirmed");
+}
+
 // ---- start-up and the dwell boundaries ---------------------------------------------------------
 
 TEST(ConfirmationTest, StartsIdleArmedWithNothingPending) {
@@ -720,9 +727,7 @@ TEST(ConfirmationTest, SustainedWeakSecondOkIsASecondOperator) {
     // Switched off (threshold 0): the sustained weak hand is ignored.
     ConfirmationOptions o;
     o.weak_second_ok_threshold = 0;
-    Driver dr(o);
-    dr.Frame({Tech(1), weak});
-    EXPECT_TRUE(dr.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+    EXPECT_TRUE(ConfirmsAfterAFrameBeside(weak, o));
   }
 }
 
@@ -766,9 +771,7 @@ TEST(ConfirmationTest, SecondOkScoreCountsASecondHandButNeverAnOperator) {
     EXPECT_EQ(dr.Frame({Tech(1), raised}).events.at(0).reason, "one operator only");
     HandCandidate lying = raised;
     lying.hand_height_mm = 10.0;
-    Driver dr2;
-    dr2.Frame({Tech(1), lying});
-    EXPECT_TRUE(dr2.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+    EXPECT_TRUE(ConfirmsAfterAFrameBeside(lying));
   }
   {
     // Both scores under the threshold, the higher one sustained over the weak second threshold:
@@ -857,9 +860,7 @@ TEST(ConfirmationTest, RaisedPatientMarkedOkHandIsASecondOperator) {
   // patient, not a second operator; at raised_patient_max_height_mm (400) still one.
   HandCandidate over_floor = raised;
   over_floor.hand_height_mm = 900.0;
-  Driver dr7;
-  dr7.Frame({Tech(1), over_floor});
-  EXPECT_TRUE(dr7.HoldUntilConfirmed(Tech(1)).has_event("confirmed"));
+  EXPECT_TRUE(ConfirmsAfterAFrameBeside(over_floor));
   HandCandidate at_limit = raised;
   at_limit.hand_height_mm = 400.0;
   Driver dr8;

@@ -210,21 +210,21 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
       const HandResult &plain = r[0].hands[i], &refined = r[1].hands[i], &dual = r[2].hands[i];
       ASSERT_EQ(plain.estimated, dual.estimated);
       if (!dual.estimated) continue;
-      EXPECT_DOUBLE_EQ(plain.ok_score_either, plain.est.ok_prob);
-      EXPECT_DOUBLE_EQ(refined.ok_score_either, refined.est.ok_prob);
+      EXPECT_DOUBLE_EQ(plain.ok_score_either(), plain.est.ok_prob);
+      EXPECT_DOUBLE_EQ(refined.ok_score_either(), refined.est.ok_prob);
       EXPECT_FALSE(std::isfinite(plain.ok_score_detector_crop));
       ASSERT_TRUE(std::isfinite(dual.ok_score_detector_crop)) << "frame " << f->id;
       EXPECT_NEAR(dual.ok_score_detector_crop, plain.est.ok_prob, 1e-6) << "frame " << f->id;
       EXPECT_EQ(dual.crop_refined, refined.crop_refined && !r[2].refined_pass_skipped);
       if (!dual.crop_refined) {
         EXPECT_NEAR(dual.est.ok_prob, plain.est.ok_prob, 1e-6);
-        EXPECT_DOUBLE_EQ(dual.ok_score_either, dual.est.ok_prob);
+        EXPECT_DOUBLE_EQ(dual.ok_score_either(), dual.est.ok_prob);
         continue;
       }
       ++dual_hands;
       EXPECT_NEAR(dual.ok_score_refined_crop, refined.est.ok_prob, 1e-6) << "frame " << f->id;
       EXPECT_DOUBLE_EQ(dual.est.ok_prob, std::min(dual.ok_score_detector_crop, dual.ok_score_refined_crop));
-      EXPECT_DOUBLE_EQ(dual.ok_score_either, std::max(dual.ok_score_detector_crop, dual.ok_score_refined_crop));
+      EXPECT_DOUBLE_EQ(dual.ok_score_either(), std::max(dual.ok_score_detector_crop, dual.ok_score_refined_crop));
       EXPECT_EQ(dual.ok, dual.est.ok_prob >= pipes[2]->ok_threshold());
       differ += std::abs(dual.ok_score_detector_crop - dual.ok_score_refined_crop) > 1e-3;
     }
