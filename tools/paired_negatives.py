@@ -11,7 +11,7 @@ shipped pipeline did before session 19's dual crops (almost_ok 100243 moved), so
   tools/paired_negatives.py --out runs/paired84.json
   tools/rerun_bench_runs.py --gpos build/bin/gpos --out runs/neg84 runs/paired84.json
 """
-import argparse, json
+import argparse, json, sys
 
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 ap.add_argument("--out", required=True, help="the JSON file to write")
@@ -24,6 +24,9 @@ for batch in range(113, 282, 28):
         if scenario in ("two_ok", "almost_ok", "coil_adjust"):
             runs.append({"kind": "negative", "scenario": scenario, "seed": seed,
                          "source": "sim:%s?seed=%d" % (scenario, seed), "motions": 1 if seed == 100243 else 0})
-with open(a.out, "w") as f:
-    json.dump({"runs": runs}, f, indent=1)
+try:
+    with open(a.out, "w") as f:
+        json.dump({"runs": runs}, f, indent=1)
+except OSError as e:
+    sys.exit("--out %s: cannot write (%s)" % (a.out, e.strerror))
 print("wrote %s: %d runs" % (a.out, len(runs)))
