@@ -1,5 +1,7 @@
 #include "apps/gpos/pipeline_flags.h"
 
+#include <string>
+
 namespace gpos::cli {
 namespace {
 // CLI11 prints a negatable flag as "--x,--no-x{false}" (the value --no-x gives), not its default.
@@ -14,6 +16,14 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
                 std::string("score each hand on both its detector crop and its landmark-refined crop: OK only when "
                             "both say so, a second operator when either does (pipeline.h)") +
                     OnOff(p->dual_crops));
+  cmd->add_option_function<std::string>(
+         "--dual-keypoints",
+         [p](const std::string& name) { p->dual_keypoints = *pipeline::ParseDualKeypoints(name); },
+         "with --dual-crops, the keypoints, ring and target of a hand scored on both crops: refined (the "
+         "refined crop's), detector (the detector crop's) or mean (of the two; pipeline.h)")
+      ->check(CLI::IsMember({"refined", "detector", "mean"}))
+      ->type_name("NAME")
+      ->default_str(pipeline::DualKeypointsName(p->dual_keypoints));
   cmd->add_option("--dedup-iou", p->dedup_min_iou,
                   "two technician hands whose landmark boxes overlap by this IoU are one hand (0: off; pipeline.h)")
       ->capture_default_str();
@@ -38,6 +48,7 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
 Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking) {
   Json j{{"refine_crops", p.refine_crops},
          {"dual_crops", p.dual_crops},
+         {"dual_keypoints", pipeline::DualKeypointsName(p.dual_keypoints)},
          {"dedup_min_iou", p.dedup_min_iou},
          {"max_patient_hands", p.max_patient_hands}};
   if (with_tracking) {

@@ -52,6 +52,22 @@ RefinedCrop RefinedCropFromKeypoints(const HandKeypoints2d& kp, const Frame& fra
 
 }  // namespace
 
+std::string DualKeypointsName(PipelineOptions::DualKeypoints k) {
+  switch (k) {
+    case PipelineOptions::DualKeypoints::kDetector: return "detector";
+    case PipelineOptions::DualKeypoints::kMean: return "mean";
+    case PipelineOptions::DualKeypoints::kRefined: break;
+  }
+  return "refined";
+}
+
+StatusOr<PipelineOptions::DualKeypoints> ParseDualKeypoints(const std::string& name) {
+  for (auto k : {PipelineOptions::DualKeypoints::kRefined, PipelineOptions::DualKeypoints::kDetector,
+                 PipelineOptions::DualKeypoints::kMean})
+    if (DualKeypointsName(k) == name) return k;
+  return InvalidArgumentError("dual_keypoints: \"" + name + "\" is not one of refined, detector, mean");
+}
+
 void KeepContinuingWeakHands(const std::vector<Track>& tracks, const PipelineOptions& o,
                              std::vector<detector::Detection>* dets) {
   std::vector<detector::Detection>& d = *dets;
@@ -164,6 +180,7 @@ Json FrameResult::ToJson() const {
     if (h.estimated) {
       j["crop_refined"] = h.crop_refined;
       j["crop_tracked"] = h.crop_tracked;
+      j["keypoints_crop"] = h.keypoints_crop;
       if (h.crop_refined || h.crop_tracked) {
         j["crop_box"] = BoxToJson(h.crop_box);
         j["crop_angle_deg"] = h.crop_angle_deg;
@@ -375,7 +392,8 @@ Json Pipeline::Describe() const {
               {"continue_threshold", I.o.track ? I.o.continue_threshold : 0.f},
               {"dedup_min_iou", I.o.dedup_min_iou},  {"max_patient_hands", I.o.max_patient_hands},
               {"held_crops", I.o.track && I.o.held_crops},
-              {"refine_crops", I.o.refine_crops},   {"dual_crops", I.o.dual_crops}};
+              {"refine_crops", I.o.refine_crops},   {"dual_crops", I.o.dual_crops},
+              {"dual_keypoints", DualKeypointsName(I.o.dual_keypoints)}};
 }
 
 FrameResult Pipeline::Skip(const Frame& frame) {
@@ -445,6 +463,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
       h.det.body_index = -1;
       h.technician = true;
       h.held_crop = true;
+      h.keypoints_crop = "held";
       r.n_technician += 1;
       r.hands.push_back(h);
     }
@@ -481,6 +500,7 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
           h.crop_box = I.prev_crops[best].crop.box;
           h.crop_angle_deg = I.prev_crops[best].crop.angle_deg;
           h.crop_tracked = true;
+          h.keypoints_crop = "tracked";
         }
       }
       crops.push_back(hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S));
@@ -488,7 +508,8 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
     const auto t_crop = Clock::now();
     crop_ms += Ms(t0, t_crop);
     const bool dual = I.o.dual_crops;
-    std::vector<std::pair<size_t, double>> detector_crop_ok;  // dual_crops: (n, its OK score)
+    // dual_crops: (n, its estimate on the detector's crop) for each hand cropped again.
+    std::vector<std::pair<size_t, hands::HandEstimate>> detector_crop_est;
     std::vector<std::optional<hands::HandEstimate>> known(idx.size());  // estimated already
     if (I.o.refine_crops || dual) {
       // Landmarks on the crops from the detector's box (not on the ones already cut from
@@ -532,12 +553,13 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
           const RefinedCrop rc = RefinedCropFromKeypoints(first[m].keypoints_frame_px, frame, I.camera);
           if (rc.box.area() <= 0 || IoU(rc.box, h.det.box) < I.o.refine_min_iou) continue;
           if (dual) {
-            detector_crop_ok.emplace_back(n, first[m].ok_prob);
+            detector_crop_est.emplace_back(n, first[m]);
             known[n].reset();
           }
           h.crop_box = rc.box;
           h.crop_angle_deg = rc.angle_deg;
           h.crop_refined = true;
+          h.keypoints_crop = "refined";
           crops[n] = hands::CropHand(frame.color, h.crop_box, h.crop_angle_deg, S);
         }
       }
@@ -562,10 +584,28 @@ StatusOr<FrameResult> Pipeline::Process(const Frame& frame) {
       if (known[n]) e[n] = std::move(*known[n]);
     // dual_crops: the hand shows the OK only when both crops say so; a second hand counts when
     // either does (PipelineOptions::dual_crops).
-    for (const auto& [n, detector_ok] : detector_crop_ok) {
+    // The keypoints from the crop dual_keypoints names.
+    for (auto& [n, det] : detector_crop_est) {
       HandResult& h = r.hands[idx[n]];
       h.ok_score_refined_crop = e[n].ok_prob;
-      e[n].ok_prob = std::min(detector_ok, e[n].ok_prob);
+      const double lower = std::min(det.ok_prob, e[n].ok_prob);
+      switch (I.o.dual_keypoints) {
+        case PipelineOptions::DualKeypoints::kRefined:
+          break;
+        case PipelineOptions::DualKeypoints::kDetector:
+          e[n] = std::move(det);
+          h.keypoints_crop = "detector";
+          break;
+        case PipelineOptions::DualKeypoints::kMean:
+          for (int k = 0; k < kNumHandKeypoints; ++k) {
+            e[n].keypoints_frame_px[k] = 0.5 * (e[n].keypoints_frame_px[k] + det.keypoints_frame_px[k]);
+            e[n].confidence[k] = 0.5f * (e[n].confidence[k] + det.confidence[k]);
+          }
+          e[n].ring_centre_frame_px = RingCentre(e[n].keypoints_frame_px);
+          h.keypoints_crop = "mean";
+          break;
+      }
+      e[n].ok_prob = lower;
     }
     return e;
   };

@@ -101,6 +101,15 @@ struct PipelineOptions {
   // second by chance) moves.
   // Off (--no-dual-crops): the detector's crop only, or with refine_crops the refined one only.
   bool dual_crops = true;
+  // dual_crops: which crop's landmarks a hand scored on both gives its keypoints, ring, 3D pose and
+  // so its target. kRefined: the refined crop's (as refine_crops). kDetector: the detector crop's
+  // (as without dual_crops; its pose and HaGRID class too). kMean: the mean of the two crops' frame
+  // keypoints and confidences, the ring centre from that mean, the 3D pose and HaGRID class the
+  // refined crop's (two views of one hand: their mean spreads less than either). crop_box is the
+  // refined crop's in every case. Only the target and what reads the keypoints (the ring's depth,
+  // dedup, track_crops, held_crops) change; every OK score is the same.
+  enum class DualKeypoints { kRefined, kDetector, kMean };
+  DualKeypoints dual_keypoints = DualKeypoints::kRefined;
   // Crops that follow the hand: a technician hand whose detector box overlaps (IoU >= refine_min_iou)
   // the box of a hand estimated in the previous processed frame, and that hand's keypoint box
   // (the same IoU), is cropped from that hand's keypoints (their box and angle, as refine_crops),
@@ -188,6 +197,9 @@ struct HandResult {
   std::string target_source = "none";  // "depth" | "plane_fallback" | "none"
   std::string no_target_reason;        // "" when target_source == "depth"
   bool crop_refined = false;           // the estimate is from the landmark-refined crop
+  // The crop the keypoints are from: "detector", "refined", "tracked", "held" or, dual_crops with
+  // DualKeypoints::kMean, "mean" (PipelineOptions::dual_keypoints).
+  std::string keypoints_crop = "detector";
   // dual_crops: the OK score on the detector's crop and on the refined one (NaN: that crop was not
   // scored); est.ok_prob is the lower of the two, ok_score_either() the higher. With one crop
   // scored (no dual_crops, or the refined crop not cut) ok_score_either() == est.ok_prob.
@@ -225,6 +237,10 @@ struct FrameResult {
 // Track continuation (PipelineOptions::continue_threshold): keeps, of the weak hands in `dets`
 // (Detection::weak), those that continue one of `tracks` (the tracker's tracks before this frame)
 // and erases the rest, every body_index mapped to its body's new place.
+// "refined" | "detector" | "mean" and back; an unknown name is InvalidArgument naming it.
+std::string DualKeypointsName(PipelineOptions::DualKeypoints k);
+StatusOr<PipelineOptions::DualKeypoints> ParseDualKeypoints(const std::string& name);
+
 void KeepContinuingWeakHands(const std::vector<Track>& tracks, const PipelineOptions& options,
                              std::vector<detector::Detection>* dets);
 

@@ -15,6 +15,7 @@
 #include <map>
 #include <opencv2/imgproc.hpp>
 
+#include "gpos/core/hand.h"
 #include "gpos/core/json.h"
 #include "gpos/data/twin.h"
 #include "gpos/io/image_io.h"
@@ -173,20 +174,24 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
   // detector's crops, refine_crops and dual_crops. Each dual-crop hand's two scores are the other
   // two pipelines' (the same crops, the same models); its OK score is the lower, ok_score_either
   // the higher. Without dual_crops ok_score_either is the OK score itself. Frames where no hand
-  // shows the OK on the detector's crop skip the refined crops.
+  // shows the OK on the detector's crop skip the refined crops. Two more dual-crop pipelines take
+  // the keypoints from the detector's crop and from the mean of the two (dual_keypoints): their
+  // keypoints are the first pipeline's and the mean of the first two, their scores the third's.
   std::vector<std::unique_ptr<Pipeline>> pipes;
-  for (int mode = 0; mode < 3; ++mode) {
+  for (int mode = 0; mode < 5; ++mode) {
     PipelineOptions po;
     po.models_dir = ModelsDir();
-    po.dedup_min_iou = 0;  // the same hands in all three, whatever their keypoints
+    po.dedup_min_iou = 0;  // the same hands in all of them, whatever their keypoints
     po.refine_crops = mode == 1;
-    po.dual_crops = mode == 2;
+    po.dual_crops = mode >= 2;
+    if (mode == 3) po.dual_keypoints = PipelineOptions::DualKeypoints::kDetector;
+    if (mode == 4) po.dual_keypoints = PipelineOptions::DualKeypoints::kMean;
     GPOS_ASSERT_OK_AND_ASSIGN(auto pipe, Pipeline::Create(po));
     pipes.push_back(std::move(pipe));
   }
   GPOS_ASSERT_OK_AND_ASSIGN(auto src, sim::SimFrameSource::Open("ok_hold?seed=3", 2));
   for (auto& p : pipes) GPOS_ASSERT_OK(p->SetCalibration(src->camera(), src->T_scanner_from_camera()));
-  int processed = 0, dual_hands = 0, differ = 0, skipped = 0;
+  int processed = 0, dual_hands = 0, differ = 0, skipped = 0, keypoints_differ = 0;
   // 1.05-1.25 s: the technician's hand on its way in (scored 0.05-0.17, no OK yet), then the hold.
   while (processed < 20) {
     GPOS_ASSERT_OK_AND_ASSIGN(std::optional<Frame> f, src->Next());
@@ -200,6 +205,8 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
     }
     ASSERT_EQ(r[0].hands.size(), r[2].hands.size());
     ASSERT_EQ(r[1].hands.size(), r[2].hands.size());
+    ASSERT_EQ(r[3].hands.size(), r[2].hands.size());
+    ASSERT_EQ(r[4].hands.size(), r[2].hands.size());
     // The refined crops are cut exactly in the frames where a technician hand shows the OK on its
     // detector's crop (no track is held here).
     bool any_ok = false;
@@ -227,6 +234,29 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
       EXPECT_DOUBLE_EQ(dual.ok_score_either(), std::max(dual.ok_score_detector_crop, dual.ok_score_refined_crop));
       EXPECT_EQ(dual.ok, dual.est.ok_prob >= pipes[2]->ok_threshold());
       differ += std::abs(dual.ok_score_detector_crop - dual.ok_score_refined_crop) > 1e-3;
+      // The keypoints: the refined crop's, the detector crop's, or their mean; the scores the same.
+      const HandResult &from_detector = r[3].hands[i], &from_mean = r[4].hands[i];
+      EXPECT_EQ(dual.keypoints_crop, "refined");
+      EXPECT_EQ(from_detector.keypoints_crop, "detector");
+      EXPECT_EQ(from_mean.keypoints_crop, "mean");
+      for (const HandResult* x : {&from_detector, &from_mean}) {
+        EXPECT_DOUBLE_EQ(x->est.ok_prob, dual.est.ok_prob);
+        EXPECT_DOUBLE_EQ(x->ok_score_either(), dual.ok_score_either());
+        EXPECT_EQ(x->crop_box.x0, dual.crop_box.x0);
+        EXPECT_EQ(x->crop_box.y1, dual.crop_box.y1);
+      }
+      double most = 0;
+      for (int k = 0; k < kNumHandKeypoints; ++k) {
+        const Vec2d& a = plain.est.keypoints_frame_px[k];
+        const Vec2d& b = refined.est.keypoints_frame_px[k];
+        EXPECT_LT((dual.est.keypoints_frame_px[k] - b).norm(), 1e-3) << "keypoint " << k;
+        EXPECT_LT((from_detector.est.keypoints_frame_px[k] - a).norm(), 1e-3) << "keypoint " << k;
+        EXPECT_LT((from_mean.est.keypoints_frame_px[k] - 0.5 * (a + b)).norm(), 1e-3) << "keypoint " << k;
+        most = std::max(most, (a - b).norm());
+      }
+      keypoints_differ += most > 0.5;
+      EXPECT_LT((from_mean.ring_px - RingCentre(from_mean.est.keypoints_frame_px)).norm(), 1e-9);
+      EXPECT_LT((from_detector.ring_px - plain.ring_px).norm(), 1e-3);
     }
     // The image-level score is the operator's: the lower of each hand's two.
     EXPECT_LE(r[2].max_ok_score, std::max(r[0].max_ok_score, r[1].max_ok_score) + 1e-9);
@@ -236,6 +266,7 @@ TEST_F(PipelineIntegrationTest, DualCropsKeepTheLowerScoreAndTheHigher) {
   EXPECT_GE(skipped, 1) << "no frame without an OK: the skip is not tested";
   EXPECT_LE(skipped, 10);
   EXPECT_GE(differ, 1) << "the two crops never scored apart: the test would not see a swap";
+  EXPECT_GE(keypoints_differ, 1) << "the two crops' keypoints never half a pixel apart: a swap would pass";
 }
 
 TEST_F(PipelineIntegrationTest, CropsFromKeypointsRefineAndFollowTheHand) {
