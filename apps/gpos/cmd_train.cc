@@ -125,6 +125,10 @@ void AddTrainCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--stride", o.net_stride, "output stride: 4, or 8 (a stride-2 stem takes full-resolution input)")
       ->capture_default_str();
+  cmd->add_option("--context", o.net_context,
+                  "residual context blocks (dilation 4, 8) on the coarsest map, 0-2; with --init from a net with fewer, "
+                  "the new blocks start as the identity (detector_net.h)")
+      ->capture_default_str();
   cmd->add_option("--val-every", o.val_every_epochs, "validate every N epochs")->capture_default_str();
   cmd->add_option("--max-val-images", o.max_val_images, "validation images used")->capture_default_str();
   cmd->add_option("--max-steps", o.max_steps, "stop after this many steps (-1: none)")->capture_default_str();

@@ -17,7 +17,9 @@ constexpr const char* kCheckpointFormat = "gpos-detector";
 }  // namespace
 
 Json DetectorNetOptions::ToJson() const {
-  return Json{{"arch", "gpos-centernet-v2"}, {"width", width}, {"stride", stride}};
+  Json j{{"arch", "gpos-centernet-v2"}, {"width", width}, {"stride", stride}};
+  if (context > 0) j["context"] = context;  // absent: 0 (every checkpoint before v5)
+  return j;
 }
 
 StatusOr<DetectorNetOptions> DetectorNetOptions::FromJson(const Json& j) {
@@ -37,6 +39,13 @@ StatusOr<DetectorNetOptions> DetectorNetOptions::FromJson(const Json& j) {
   if (o.stride != 4 && o.stride != 8)
     return InvalidArgumentError("detector meta: net.stride must be 4 or 8, got " + std::to_string(o.stride));
   o.width = j["width"].get<int>();
+  if (j.contains("context")) {
+    if (!j["context"].is_number_integer())
+      return InvalidArgumentError("detector meta: net.context is not an integer");
+    o.context = j["context"].get<int>();
+    if (o.context < 0 || o.context > 2)
+      return InvalidArgumentError("detector meta: net.context must be 0, 1 or 2, got " + std::to_string(o.context));
+  }
   if (o.width < 4 || o.width > 256 || o.width % 2 != 0)
     return InvalidArgumentError("detector meta: net.width must be even in [4, 256], got " +
                                 std::to_string(o.width));
@@ -53,6 +62,7 @@ ConvBnReluImpl::ConvBnReluImpl(int in, int out, int stride, int dilation) {
 }
 
 torch::Tensor ConvBnReluImpl::forward(torch::Tensor x) { return torch::relu(bn_->forward(conv_->forward(x))); }
+torch::Tensor ConvBnReluImpl::pre_relu(torch::Tensor x) { return bn_->forward(conv_->forward(x)); }
 
 DetectorNetImpl::DetectorNetImpl(const DetectorNetOptions& o) : options_(o) {
   const int w = o.width, w3 = o.width * 3 / 2, w4 = o.width * 2;
@@ -76,7 +86,10 @@ DetectorNetImpl::DetectorNetImpl(const DetectorNetOptions& o) : options_(o) {
   reg_conv_ = register_module("reg_conv", ConvBnRelu(w, w));
   heat_out_ = register_module("heat_out", one(w, 3));
   reg_out_ = register_module("reg_out", one(w, 16));
+  for (int i = 0; i < o.context; ++i)
+    ctx_.push_back(register_module("ctx" + std::to_string(i), ConvBnRelu(w4, w4, 1, 4 << i)));
   torch::NoGradGuard no_grad;
+  for (auto& c : ctx_) c->named_parameters()["bn.weight"].zero_();  // starts as the identity
   heat_out_->bias.fill_(-2.19f);  // prior 0.1 (CenterNet)
   reg_out_->weight.mul_(0.1f);
   reg_out_->bias.zero_();
@@ -94,6 +107,7 @@ torch::Tensor DetectorNetImpl::forward(torch::Tensor x) {
   torch::Tensor f2 = c2b_->forward(c2a_->forward(f1));
   torch::Tensor f3 = c3b_->forward(c3a_->forward(f2));
   torch::Tensor f4 = c4d_->forward(c4c_->forward(c4b_->forward(c4a_->forward(f3))));
+  for (auto& c : ctx_) f4 = torch::relu(f4 + c->pre_relu(f4));
   torch::Tensor p4 = lat4_->forward(f4);
   torch::Tensor p3 = lat3_->forward(f3) + up2(p4);
   torch::Tensor p2 = p2_->forward(lat2_->forward(f2) + up2(p3));

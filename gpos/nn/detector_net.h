@@ -12,6 +12,7 @@
 //   c2   w       /4  conv3x3 s2, conv3x3            ─ lat2 1x1 ─┐
 //   c3   1.5w    /8  conv3x3 s2, conv3x3            ─ lat3 1x1 ─┤ top-down, nearest x2, add
 //   c4   2w      /16 conv3x3 s2, conv3x3, 2 x conv3x3 dilation 2 ─ lat4 1x1 ─┘
+//  (ctx  2w      /16 context blocks, residual conv3x3 dilation 4, 8: DetectorNetOptions::context)
 //   p2   w       /4  conv3x3 -> heat head (conv3x3, 1x1 -> 3) and box head (conv3x3, 1x1 -> 16)
 //
 // Checkpoint (torch::serialize archive): "model" (parameters and buffers), optionally
@@ -26,6 +27,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "gpos/core/json.h"
 #include "gpos/core/status.h"
@@ -36,6 +38,11 @@ struct DetectorNetOptions {
   int width = 32;   // channels at the output stride; 1.5x at 2x that, 2x at 4x that
   int stride = 4;   // output stride: 4, or 8 (an extra stride-2 stem conv first: full-resolution
                     // input at the cost of a stride-4 model at half resolution)
+  // Context blocks after c4 (0-2): residual conv3x3 + BN blocks of dilation 4, then 8, on the
+  // coarsest map, y = relu(x + bn(conv(x))), so a hand's association vector can reach a body
+  // across the frame (the receptive field grows from about 430 px to about 1200 px at stride 8).
+  // Their BN scale starts at 0: a net with context blocks starts as the one without (--init).
+  int context = 0;
   Json ToJson() const;
   static StatusOr<DetectorNetOptions> FromJson(const Json& j);
 };
@@ -44,6 +51,7 @@ class ConvBnReluImpl : public torch::nn::Module {
  public:
   ConvBnReluImpl(int in, int out, int stride = 1, int dilation = 1);
   torch::Tensor forward(torch::Tensor x);
+  torch::Tensor pre_relu(torch::Tensor x);  // bn(conv(x))
 
  private:
   torch::nn::Conv2d conv_{nullptr};
@@ -65,6 +73,7 @@ class DetectorNetImpl : public torch::nn::Module {
       reg_conv_{nullptr};
   torch::nn::Conv2d lat2_{nullptr}, lat3_{nullptr}, lat4_{nullptr}, heat_out_{nullptr},
       reg_out_{nullptr};
+  std::vector<ConvBnRelu> ctx_;  // options.context residual blocks (pre_relu, then add and ReLU)
 };
 TORCH_MODULE(DetectorNet);
 

@@ -83,6 +83,19 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
     GPOS_ASSIGN_OR_RETURN(std::string f4b, cbr("c4b", f4a, 1, 1));
     GPOS_ASSIGN_OR_RETURN(std::string f4c, cbr("c4c", f4b, 1, 2));
     GPOS_ASSIGN_OR_RETURN(std::string f4, cbr("c4d", f4c, 1, 2));
+    for (int i = 0; i < model.net_options.context; ++i) {  // relu(x + bn(conv(x))), BN folded
+      const std::string mod = "ctx" + std::to_string(i);
+      const int64_t d = 4 << i;
+      GPOS_ASSIGN_OR_RETURN(torch::Tensor cw, w.Get(mod + ".conv.weight"));
+      GPOS_ASSIGN_OR_RETURN(torch::Tensor gamma, w.Get(mod + ".bn.weight"));
+      GPOS_ASSIGN_OR_RETURN(torch::Tensor beta, w.Get(mod + ".bn.bias"));
+      GPOS_ASSIGN_OR_RETURN(torch::Tensor mean, w.Get(mod + ".bn.running_mean"));
+      GPOS_ASSIGN_OR_RETURN(torch::Tensor var, w.Get(mod + ".bn.running_var"));
+      auto [fw, fb] = FoldBatchNorm(cw, torch::Tensor(), gamma, beta, mean, var, 1e-5);
+      const std::string conv_out = gw.Fresh(mod + "_conv");
+      gw.Conv(f4, fw, fb, mod, {1, d, d, 1}, mod + "/conv", conv_out);
+      f4 = gw.Relu(add(f4, conv_out), mod + "/relu", gw.Fresh(mod));
+    }
     GPOS_ASSIGN_OR_RETURN(std::string p4, conv1("lat4", f4));
     GPOS_ASSIGN_OR_RETURN(std::string l3, conv1("lat3", f3));
     const std::string p3 = add(l3, up2(p4));

@@ -215,6 +215,8 @@ Status TrainDetectorOptions::Validate() const {
     return InvalidArgumentError("train detector: --width must be even and >= 4");
   if (net_stride != 4 && net_stride != 8)
     return InvalidArgumentError("train detector: --stride must be 4 or 8, got " + std::to_string(net_stride));
+  if (net_context < 0 || net_context > 2)
+    return InvalidArgumentError("train detector: --context must be 0, 1 or 2, got " + std::to_string(net_context));
   if (input_width_px % (4 * net_stride) != 0 || input_height_px % (4 * net_stride) != 0)
     return InvalidArgumentError("train detector: --input " + std::to_string(input_width_px) + "x" +
                                 std::to_string(input_height_px) + " must be multiples of " +
@@ -253,6 +255,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     nn::DetectorNetOptions nopt;
     nopt.width = o.net_width;
     nopt.stride = o.net_stride;
+    nopt.context = o.net_context;
     nn::DetectorNet net(nopt);
     nn::ToChannelsLast(*net);
     net->train();
@@ -264,12 +267,18 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
     double prior_seconds = 0;
     if (!o.init.empty()) {
       GPOS_ASSIGN_OR_RETURN(nn::LoadedDetector init, nn::LoadDetectorCheckpoint(o.init));
-      if (init.net_options.width != nopt.width || init.net_options.stride != nopt.stride)
+      if (init.net_options.width != nopt.width || init.net_options.stride != nopt.stride ||
+          init.net_options.context > nopt.context)
         return InvalidArgumentError("--init " + o.init + ": net width " + std::to_string(init.net_options.width) +
-                                    " stride " + std::to_string(init.net_options.stride) + ", training uses width " +
-                                    std::to_string(nopt.width) + " stride " + std::to_string(nopt.stride));
-      CopyWeights(*init.net, *net);
-      Log()->info("initialised from {} (sha256 {})", o.init, init.sha256);
+                                    " stride " + std::to_string(init.net_options.stride) + " context " +
+                                    std::to_string(init.net_options.context) + ", training uses width " +
+                                    std::to_string(nopt.width) + " stride " + std::to_string(nopt.stride) +
+                                    " context " + std::to_string(nopt.context));
+      // A net with more context blocks than --init's: those blocks keep their identity start.
+      const std::vector<std::string> fresh = CopyMatchingWeights(*init.net, *net);
+      Log()->info("initialised from {} (sha256 {}){}", o.init, init.sha256,
+                  fresh.empty() ? std::string()
+                                : "; " + std::to_string(fresh.size()) + " tensors new (" + fresh.front() + " ...)");
     }
     if (!o.resume.empty()) {
       GPOS_ASSIGN_OR_RETURN(Json meta, nn::LoadDetectorTrainingState(o.resume, net, opt));
@@ -305,7 +314,7 @@ StatusOr<TrainDetectorResult> TrainDetector(const TrainDetectorOptions& o) {
                       {"train_images", n},
                       {"val_data", o.val_dir},
                       {"hyper", {{"epochs", o.epochs}, {"batch", o.batch}, {"lr", o.lr},
-                                 {"weight_decay", o.weight_decay}, {"augment", o.augment}, {"width", o.net_width}, {"stride", o.net_stride}, {"giou_weight", o.giou_weight}, {"assoc_weight", o.assoc_weight},
+                                 {"weight_decay", o.weight_decay}, {"augment", o.augment}, {"width", o.net_width}, {"stride", o.net_stride}, {"context", o.net_context}, {"giou_weight", o.giou_weight}, {"assoc_weight", o.assoc_weight},
                                  {"threads", o.threads}}},
                       {"preprocess", {{"color", "BGR"}, {"range", "0..255, normalised inside the net"},
                                       {"resize", "INTER_AREA to the input size"}}}};

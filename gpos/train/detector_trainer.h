@@ -50,6 +50,7 @@ struct TrainDetectorOptions {
   double giou_weight = 0;      // weight of a (1 - GIoU) box term beside the L1 terms (TTFNet-style), 0 = off
   double assoc_weight = 1;     // weight of the association-vector L1 term (the others weigh 1)
   int net_stride = 8;          // 4, or 8 (full-resolution input through a stride-2 stem)
+  int net_context = 0;         // residual context blocks after c4, 0-2 (nn::DetectorNetOptions::context)
   int val_every_epochs = 1;
   int max_val_images = 300;
   int log_every_steps = 10;

@@ -16,6 +16,7 @@
 #include "gpos/sim/dataset.h"
 #include "gpos/stages/detector/hand_detector.h"
 #include "gpos/testing/status_matchers.h"
+#include "gpos/train/train_util.h"
 
 namespace gpos::train {
 namespace {
@@ -192,6 +193,60 @@ TEST(DetectorTrainerTest, InitStartsFromGivenWeights) {
   c.init = a.out + ".weights.pt";
   c.net_width = 16;
   EXPECT_THAT(TrainDetector(c).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("width 8")));
+}
+
+TEST(DetectorTrainerTest, ContextBlocksStartAsTheNetWithoutThem) {
+  // A net with two context blocks initialised from one without: every tensor but the blocks'
+  // comes across, and the blocks start as the identity (BN scale 0), so the output is the same.
+  torch::manual_seed(3);
+  nn::DetectorNetOptions plain_o{8};
+  nn::DetectorNet plain(plain_o);
+  nn::DetectorNetOptions ctx_o = plain_o;
+  ctx_o.context = 2;
+  nn::DetectorNet ctx(ctx_o);
+  {
+    torch::NoGradGuard g;
+    for (auto& b : plain->named_buffers())
+      if (b.key().find("running_var") != std::string::npos) b.value().uniform_(0.5, 2.0);
+  }
+  const std::vector<std::string> fresh = CopyMatchingWeights(*plain, *ctx);
+  EXPECT_EQ(fresh.size(), 12u) << "conv weight, BN scale and shift, 3 BN buffers, per block";
+  for (const std::string& name : fresh) EXPECT_EQ(name.rfind("ctx", 0), 0u) << name;
+  // Training mode: each BN normalises with its batch's statistics, so every layer carries a signal
+  // of unit scale (random weights in eval mode shrink it to nothing by c4) and the blocks, once
+  // their scale is 1, change the output by as much as any layer would.
+  const torch::Tensor x = torch::rand({2, 3, 64, 96}) * 255;
+  torch::NoGradGuard g;
+  EXPECT_LT((plain->forward(x) - ctx->forward(x)).abs().max().item<double>(), 1e-5);
+  for (auto& p : ctx->named_parameters())
+    if (p.key().rfind("ctx", 0) == 0 && p.key().find("bn.weight") != std::string::npos) p.value().fill_(1.0);
+  EXPECT_GT((plain->forward(x) - ctx->forward(x)).abs().max().item<double>(), 1e-2) << "the blocks do nothing";
+  EXPECT_EQ(ctx->options().ToJson().value("context", 0), 2);
+  GPOS_ASSERT_OK_AND_ASSIGN(nn::DetectorNetOptions back, nn::DetectorNetOptions::FromJson(ctx->options().ToJson()));
+  EXPECT_EQ(back.context, 2);
+  Json bad = ctx->options().ToJson();
+  bad["context"] = 3;
+  EXPECT_THAT(nn::DetectorNetOptions::FromJson(bad).status(),
+              StatusIs(StatusCode::kInvalidArgument, HasSubstr("net.context must be 0, 1 or 2")));
+}
+
+TEST(DetectorTrainerTest, InitIntoMoreContextBlocksTrainsAndIntoFewerIsRefused) {
+  ::gpos::testing::TempDir tmp;
+  TrainDetectorOptions a = Tiny(tmp.str() + "/a.ckpt");
+  GPOS_ASSERT_OK(TrainDetector(a).status());
+  TrainDetectorOptions b = Tiny(tmp.str() + "/b.ckpt");
+  b.init = a.out + ".weights.pt";
+  b.net_context = 2;
+  b.max_steps = 2;
+  GPOS_ASSERT_OK(TrainDetector(b).status());
+  GPOS_ASSERT_OK_AND_ASSIGN(nn::LoadedDetector m, nn::LoadDetectorCheckpoint(b.out + ".weights.pt"));
+  EXPECT_EQ(m.net_options.context, 2);
+  TrainDetectorOptions c = Tiny(tmp.str() + "/c.ckpt");
+  c.init = b.out + ".weights.pt";
+  EXPECT_THAT(TrainDetector(c).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("context 2")));
+  c.net_context = 3;
+  c.init.clear();
+  EXPECT_THAT(TrainDetector(c).status(), StatusIs(StatusCode::kInvalidArgument, HasSubstr("--context must be 0, 1 or 2")));
 }
 
 // COCO-WholeBody in its real format (the keys the reader checks, keypoint lists of the real

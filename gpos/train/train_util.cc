@@ -36,4 +36,25 @@ void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst) {
   for (auto& d : dst.named_buffers()) d.value().copy_(b[d.key()]);
 }
 
+std::vector<std::string> CopyMatchingWeights(torch::nn::Module& src, torch::nn::Module& dst) {
+  torch::NoGradGuard no_grad;
+  std::vector<std::string> missing;
+  auto copy = [&](const torch::OrderedDict<std::string, torch::Tensor>& from,
+                  torch::OrderedDict<std::string, torch::Tensor> to) {
+    for (auto& d : to) {
+      const torch::Tensor* s = from.find(d.key());
+      if (!s) {
+        missing.push_back(d.key());
+        continue;
+      }
+      TORCH_CHECK(s->sizes() == d.value().sizes(), "CopyMatchingWeights: ", d.key(), " is ", s->sizes(),
+                  " in the source and ", d.value().sizes(), " here");
+      d.value().copy_(*s);
+    }
+  };
+  copy(src.named_parameters(), dst.named_parameters());
+  copy(src.named_buffers(), dst.named_buffers());
+  return missing;
+}
+
 }  // namespace gpos::train

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "gpos/core/json.h"
 
@@ -47,5 +48,8 @@ struct WarmupCosineSchedule {
 
 // Copies every parameter and buffer of `src` into the same-named one of `dst` (same architecture).
 void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst);
+// The same for the parameters and buffers `src` has (same name; a shape mismatch throws, as
+// CopyWeights); returns the names of those `dst` has and `src` does not, left as they were.
+std::vector<std::string> CopyMatchingWeights(torch::nn::Module& src, torch::nn::Module& dst);
 
 }  // namespace gpos::train

@@ -21,9 +21,11 @@ using ::testing::HasSubstr;
 
 // A small detector with random weights and non-trivial batch-norm statistics (so that folding
 // them into the convolutions is exercised), saved with a 160x128 codec.
-std::string MakeCheckpoint(const std::string& dir) {
+std::string MakeCheckpoint(const std::string& dir, int context = 0) {
   torch::manual_seed(11);
-  nn::DetectorNet net(nn::DetectorNetOptions{8});
+  nn::DetectorNetOptions o{8};
+  o.context = context;  // context blocks' BN scales are set non-zero below, so they act
+  nn::DetectorNet net(o);
   {
     torch::NoGradGuard g;
     for (auto& b : net->named_buffers()) {
@@ -52,8 +54,10 @@ cv::Mat TestImage() {
 }
 
 TEST(HandDetectorTest, OnnxOnOpenCvMatchesLibTorch) {
+  for (int context : {0, 2}) {
+  SCOPED_TRACE("context blocks: " + std::to_string(context));
   ::gpos::testing::TempDir dir;
-  const std::string pt = MakeCheckpoint(dir.str());
+  const std::string pt = MakeCheckpoint(dir.str(), context);
   const std::string onnx = dir.str() + "/det.onnx";
   GPOS_ASSERT_OK(nn::ExportModelFile(pt, onnx));
   HandDetectorOptions a, b;
@@ -91,6 +95,7 @@ TEST(HandDetectorTest, OnnxOnOpenCvMatchesLibTorch) {
       EXPECT_NEAR(d[k].box.y1, da[k].box.y1, 1e-2);
       EXPECT_EQ(d[k].body_index, da[k].body_index);
     }
+  }
   }
 }
 
