@@ -145,6 +145,8 @@ void AddTrainCommand(CLI::App& app) {
       "  gpos train detector --data data/det_train --val data/det_val --out runs/det/detector.ckpt\n"
       "  gpos train detector --data data/det_train --val data/det_val --out runs/det/ft.ckpt \\\n"
       "      --init runs/det/detector.ckpt.weights.pt --epochs 6 --lr 5e-4 --giou-weight 2\n"
+      "  gpos train detector --data data/det_train --val data/det_val --out runs/det/ctx.ckpt \\\n"
+      "      --init models/detector.pt --context 2 --epochs 10 --lr 5e-4 --giou-weight 2 --assoc-weight 2\n"
       "  gpos train detector --data coco-wholebody:coco_wholebody_train_v1.0.json@train2017 --out runs/det/cwb.ckpt\n"
       "  gpos train detector --data data/det_train --out runs/det/detector.ckpt --resume runs/det/detector.ckpt");
   AddHandTrainCommand(
