@@ -160,13 +160,13 @@ Status RunBenchScenarios(const ScenarioBenchArgs& a) {
     ra.source = spec;
     ForBenchRun(&ra, a.out + "/" + std::to_string(i) + "_" + p.scenario + "_" + std::to_string(seed), a.models,
                 a.threads, "gpos bench scenarios");
-    ra.p.refine_crops = a.hand_path.refine_crops;
-    ra.p.dual_crops = a.hand_path.dual_crops;
-    ra.p.track_crops = a.hand_path.track_crops;
-    ra.p.continue_threshold = a.hand_path.continue_threshold;
-    ra.p.held_crops = a.hand_path.held_crops;
-    ra.p.dedup_min_iou = a.hand_path.dedup_min_iou;
-    ra.p.max_patient_hands = a.hand_path.max_patient_hands;
+    CopyHandPathOptions(a.hand_path, &ra.p);
+    // Every hand-path flag reaches the run (a field added to the flags but not to the copy would
+    // otherwise be reported in "hand_path" and silently not used).
+    if (HandPathOptionsJson(ra.p, true) != HandPathOptionsJson(a.hand_path, true))
+      return InternalError("bench scenarios: the hand-path options did not all reach run " + std::to_string(i) +
+                           ": " + HandPathOptionsJson(ra.p, true).dump() + " vs " +
+                           HandPathOptionsJson(a.hand_path, true).dump());
     StatusOr<Json> ran = RunPipelineOnSource(ra);
     if (!ran.ok()) {
       // Kept, and the batch goes on: the runs already done are not lost; the command fails at the end.

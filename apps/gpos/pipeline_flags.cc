@@ -45,6 +45,17 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
                     OnOff(p->held_crops));
 }
 
+void CopyHandPathOptions(const pipeline::PipelineOptions& from, pipeline::PipelineOptions* to) {
+  to->refine_crops = from.refine_crops;
+  to->dual_crops = from.dual_crops;
+  to->dual_keypoints = from.dual_keypoints;
+  to->dedup_min_iou = from.dedup_min_iou;
+  to->max_patient_hands = from.max_patient_hands;
+  to->track_crops = from.track_crops;
+  to->continue_threshold = from.continue_threshold;
+  to->held_crops = from.held_crops;
+}
+
 Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking) {
   Json j{{"refine_crops", p.refine_crops},
          {"dual_crops", p.dual_crops},

@@ -18,4 +18,9 @@ void AddHandPathFlags(CLI::App* cmd, pipeline::PipelineOptions* p, bool with_tra
 // tracking track_crops, continue_threshold, held_crops).
 Json HandPathOptionsJson(const pipeline::PipelineOptions& p, bool with_tracking);
 
+// Copies every option AddHandPathFlags sets (with tracking) from `from` into `to`, leaving the
+// rest of `to` as it is: for a command that builds each run's options elsewhere (bench
+// scenarios). Afterwards HandPathOptionsJson(*to, true) == HandPathOptionsJson(from, true).
+void CopyHandPathOptions(const pipeline::PipelineOptions& from, pipeline::PipelineOptions* to);
+
 }  // namespace gpos::cli
