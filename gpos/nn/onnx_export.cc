@@ -44,8 +44,8 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
     gw.AddMetadata("gpos_source_sha256", model.sha256);
     gw.AddInput(kOnnxInputName, {1, 3, H, W}, "batch");
 
-    // Folded conv (FoldBatchNorm), then ReLU.
-    auto cbr = [&](const std::string& mod, const std::string& x, int stride, int dilation) -> StatusOr<std::string> {
+    // A ConvBnRelu's conv with its BN folded in (FoldBatchNorm), no ReLU.
+    auto conv_bn = [&](const std::string& mod, const std::string& x, int stride, int dilation) -> StatusOr<std::string> {
       GPOS_ASSIGN_OR_RETURN(torch::Tensor cw, w.Get(mod + ".conv.weight"));
       GPOS_ASSIGN_OR_RETURN(torch::Tensor gamma, w.Get(mod + ".bn.weight"));
       GPOS_ASSIGN_OR_RETURN(torch::Tensor beta, w.Get(mod + ".bn.bias"));
@@ -55,6 +55,11 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
       auto [fw, fb] = FoldBatchNorm(cw, torch::Tensor(), gamma, beta, mean, var, eps);
       const std::string conv_out = gw.Fresh(mod + "_conv");
       gw.Conv(x, fw, fb, mod, {stride, dilation, dilation, 1}, mod + "/conv", conv_out);
+      return conv_out;
+    };
+    // The whole ConvBnRelu.
+    auto cbr = [&](const std::string& mod, const std::string& x, int stride, int dilation) -> StatusOr<std::string> {
+      GPOS_ASSIGN_OR_RETURN(std::string conv_out, conv_bn(mod, x, stride, dilation));
       return gw.Relu(conv_out, mod + "/relu", gw.Fresh(mod));
     };
     auto conv1 = [&](const std::string& mod, const std::string& x) -> StatusOr<std::string> {
@@ -83,17 +88,9 @@ StatusOr<std::string> ExportDetectorOnnx(const LoadedDetector& model) {
     GPOS_ASSIGN_OR_RETURN(std::string f4b, cbr("c4b", f4a, 1, 1));
     GPOS_ASSIGN_OR_RETURN(std::string f4c, cbr("c4c", f4b, 1, 2));
     GPOS_ASSIGN_OR_RETURN(std::string f4, cbr("c4d", f4c, 1, 2));
-    for (int i = 0; i < model.net_options.context; ++i) {  // relu(x + bn(conv(x))), BN folded
+    for (int i = 0; i < model.net_options.context; ++i) {  // relu(x + bn(conv(x)))
       const std::string mod = "ctx" + std::to_string(i);
-      const int64_t d = 4 << i;
-      GPOS_ASSIGN_OR_RETURN(torch::Tensor cw, w.Get(mod + ".conv.weight"));
-      GPOS_ASSIGN_OR_RETURN(torch::Tensor gamma, w.Get(mod + ".bn.weight"));
-      GPOS_ASSIGN_OR_RETURN(torch::Tensor beta, w.Get(mod + ".bn.bias"));
-      GPOS_ASSIGN_OR_RETURN(torch::Tensor mean, w.Get(mod + ".bn.running_mean"));
-      GPOS_ASSIGN_OR_RETURN(torch::Tensor var, w.Get(mod + ".bn.running_var"));
-      auto [fw, fb] = FoldBatchNorm(cw, torch::Tensor(), gamma, beta, mean, var, 1e-5);
-      const std::string conv_out = gw.Fresh(mod + "_conv");
-      gw.Conv(f4, fw, fb, mod, {1, d, d, 1}, mod + "/conv", conv_out);
+      GPOS_ASSIGN_OR_RETURN(std::string conv_out, conv_bn(mod, f4, 1, 4 << i));
       f4 = gw.Relu(add(f4, conv_out), mod + "/relu", gw.Fresh(mod));
     }
     GPOS_ASSIGN_OR_RETURN(std::string p4, conv1("lat4", f4));

@@ -234,13 +234,14 @@ struct FrameResult {
   Json ToJson() const;
 };
 
-// Track continuation (PipelineOptions::continue_threshold): keeps, of the weak hands in `dets`
-// (Detection::weak), those that continue one of `tracks` (the tracker's tracks before this frame)
-// and erases the rest, every body_index mapped to its body's new place.
-// "refined" | "detector" | "mean" and back; an unknown name is InvalidArgument naming it.
+// PipelineOptions::DualKeypoints as "refined" | "detector" | "mean" and back; an unknown name is
+// InvalidArgument naming it.
 std::string DualKeypointsName(PipelineOptions::DualKeypoints k);
 StatusOr<PipelineOptions::DualKeypoints> ParseDualKeypoints(const std::string& name);
 
+// Track continuation (PipelineOptions::continue_threshold): keeps, of the weak hands in `dets`
+// (Detection::weak), those that continue one of `tracks` (the tracker's tracks before this frame)
+// and erases the rest, every body_index mapped to its body's new place.
 void KeepContinuingWeakHands(const std::vector<Track>& tracks, const PipelineOptions& options,
                              std::vector<detector::Detection>* dets);
 

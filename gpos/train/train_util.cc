@@ -28,14 +28,6 @@ double WarmupCosineSchedule::At(int64_t step) const {
   return peak * (0.02 + 0.98 * 0.5 * (1 + std::cos(3.14159265358979 * std::min(1.0, t))));
 }
 
-void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst) {
-  torch::NoGradGuard no_grad;
-  auto p = src.named_parameters();
-  for (auto& d : dst.named_parameters()) d.value().copy_(p[d.key()]);
-  auto b = src.named_buffers();
-  for (auto& d : dst.named_buffers()) d.value().copy_(b[d.key()]);
-}
-
 std::vector<std::string> CopyMatchingWeights(torch::nn::Module& src, torch::nn::Module& dst) {
   torch::NoGradGuard no_grad;
   std::vector<std::string> missing;
@@ -55,6 +47,12 @@ std::vector<std::string> CopyMatchingWeights(torch::nn::Module& src, torch::nn::
   copy(src.named_parameters(), dst.named_parameters());
   copy(src.named_buffers(), dst.named_buffers());
   return missing;
+}
+
+void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst) {
+  const std::vector<std::string> missing = CopyMatchingWeights(src, dst);
+  TORCH_CHECK(missing.empty(), "CopyWeights: the source has no ", missing.empty() ? "" : missing.front(), " (",
+              missing.size(), " tensors missing)");
 }
 
 }  // namespace gpos::train

@@ -46,10 +46,11 @@ struct WarmupCosineSchedule {
   double At(int64_t step) const;
 };
 
-// Copies every parameter and buffer of `src` into the same-named one of `dst` (same architecture).
+// Copies every parameter and buffer of `src` into the same-named one of `dst` (same architecture):
+// CopyMatchingWeights, and a tensor of `dst` that `src` lacks throws.
 void CopyWeights(torch::nn::Module& src, torch::nn::Module& dst);
-// The same for the parameters and buffers `src` has (same name; a shape mismatch throws, as
-// CopyWeights); returns the names of those `dst` has and `src` does not, left as they were.
+// The same for the parameters and buffers `src` has (same name; a shape mismatch throws); returns
+// the names of those `dst` has and `src` does not, left as they were.
 std::vector<std::string> CopyMatchingWeights(torch::nn::Module& src, torch::nn::Module& dst);
 
 }  // namespace gpos::train
